@@ -1,0 +1,1 @@
+"""The `rev` command line: demo, record-demos, train, eval, bench, info."""
