@@ -45,7 +45,6 @@ setup(
     maintainer_email='rev-ros@example.com',
     description='Steerable diffusion visuomotor policy (ReV) for the AgileX PiPER on ROS 2 Jazzy.',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [f'{name} = {target}' for name, target in NODES.items()]
         + ['rev = rev_ros.cli.main:main'],

@@ -1,0 +1,229 @@
+"""Read episode bags back into `EpisodeLog`s, with clear errors for bags that cannot be used."""
+import json
+import sqlite3
+from pathlib import Path
+
+import numpy as np
+from rosbags.rosbag2 import Reader
+
+from rev_ros.bags import layout, messages
+from rev_ros.bags.errors import BadMessageError, BagError, CorruptBagError, MissingTopicError, WrongRobotError
+from rev_ros.episode_log import CameraModel, EpisodeLog
+
+STORAGE_PATTERNS = ('*.db3', '*.mcap')
+
+
+def storage_files(bag_dir: Path) -> list:
+    """The .db3 / .mcap files of a bag directory, sorted."""
+    return sorted(p for pattern in STORAGE_PATTERNS for p in bag_dir.glob(pattern))
+
+
+def find_bags(directory) -> list:
+    """Every bag directory at or below `directory` (holding metadata.yaml or a storage file), sorted."""
+    root = Path(directory)
+    if not root.is_dir():
+        raise FileNotFoundError(f'no such directory: {root}')
+    markers = ('metadata.yaml',) + STORAGE_PATTERNS
+    return sorted({p.parent for marker in markers for p in root.rglob(marker)})
+
+
+def _roll_back_hot_journal(bag_dir: Path) -> None:
+    """Let sqlite roll back a transaction left open by a killed writer (rosbags reads immutable)."""
+    for db in bag_dir.glob('*.db3'):
+        if Path(f'{db}-journal').exists():
+            try:
+                with sqlite3.connect(db) as conn:
+                    conn.execute('PRAGMA quick_check').fetchall()
+            except sqlite3.Error:
+                pass  # the reader reports the damage
+
+
+def _open_reader(bag_dir: Path, recover: bool) -> Reader:
+    if not bag_dir.is_dir():
+        raise CorruptBagError(bag_dir, 'is not a rosbag2 directory')
+    _roll_back_hot_journal(bag_dir)
+    target = bag_dir
+    if not (bag_dir / 'metadata.yaml').exists():
+        files = storage_files(bag_dir)
+        if not recover or not files:
+            hint = ' (read it with recover=True to index the storage file)' if files else ''
+            raise CorruptBagError(bag_dir, f'metadata.yaml is missing{hint}')
+        target = files[0]
+    try:
+        reader = Reader(target)
+        reader.open()
+    except Exception as err:  # rosbags raises ReaderError, OSError, apsw errors, ...
+        raise CorruptBagError(bag_dir, f'cannot open: {err}') from err
+    return reader
+
+
+def _read_messages(bag_dir: Path, reader: Reader) -> dict:
+    """topic -> list of deserialised messages, for the layout's topics."""
+    wanted = [c for c in reader.connections if c.topic in layout.TOPIC_TYPES]
+    streams = {topic: [] for topic in layout.TOPIC_TYPES}
+    try:
+        for conn, _t, raw in reader.messages(connections=wanted):
+            if conn.msgtype != layout.TOPIC_TYPES[conn.topic]:
+                raise BadMessageError(bag_dir, f'{conn.topic} has type {conn.msgtype}, '
+                                      f'expected {layout.TOPIC_TYPES[conn.topic]}')
+            streams[conn.topic].append(messages.deserialize(raw, conn.msgtype))
+    except BagError:
+        raise
+    except Exception as err:
+        raise CorruptBagError(bag_dir, f'cannot read messages: {type(err).__name__}: {err}') from err
+    for topic in layout.REQUIRED_TOPICS:
+        if not streams[topic]:
+            raise MissingTopicError(bag_dir, f'has no {topic} messages'
+                                    if any(c.topic == topic for c in wanted) else f'has no {topic}')
+    return streams
+
+
+def _sorted_by_stamp(msgs: list) -> tuple:
+    times = np.array([messages.stamp_seconds(m) for m in msgs], np.float64)
+    order = np.argsort(times, kind='stable')
+    return times[order], [msgs[i] for i in order]
+
+
+def _joint_arrays(bag_dir: Path, msgs: list) -> tuple:
+    """(times (T,), q (T, 6), qd (T, 6), gripper (T,)) from JointState messages, by name."""
+    times, msgs = _sorted_by_stamp(msgs)
+    q, qd, grip = np.zeros((len(msgs), 6)), np.zeros((len(msgs), 6)), np.zeros(len(msgs))
+    for i, msg in enumerate(msgs):
+        names = list(msg.name)
+        if not set(layout.ARM_JOINTS) <= set(names):
+            raise WrongRobotError(bag_dir, f'joint names {names} are not the PiPER joints '
+                                  f'{layout.ARM_JOINTS[0]}..{layout.ARM_JOINTS[-1]}')
+        if len(msg.position) != len(names):
+            raise BadMessageError(bag_dir, f'{layout.JOINT_STATES} has {len(names)} names '
+                                  f'but {len(msg.position)} positions')
+        index = {n: k for k, n in enumerate(names)}
+        arm = [index[n] for n in layout.ARM_JOINTS]
+        q[i] = msg.position[arm]
+        if len(msg.velocity) == len(names):
+            qd[i] = msg.velocity[arm]
+        grip[i] = _gripper_opening(msg.position, index)
+    return times, q, qd, grip
+
+
+def _gripper_opening(position, index: dict) -> float:
+    """Total opening in m: the `gripper` entry, else the two finger joints together."""
+    if layout.GRIPPER_JOINT in index:
+        return float(position[index[layout.GRIPPER_JOINT]])
+    if all(f in index for f in layout.FINGER_JOINTS):
+        return float(sum(abs(position[index[f]]) for f in layout.FINGER_JOINTS))
+    return float('nan')
+
+
+def _command_arrays(bag_dir: Path, msgs: list) -> tuple:
+    """(times (C,), cmd (C, 7)) from joint_ctrl_single messages."""
+    if not msgs:
+        return np.zeros(0), np.zeros((0, 7))
+    times, msgs = _sorted_by_stamp(msgs)
+    bad = next((len(m.position) for m in msgs if len(m.position) < 7), None)
+    if bad is not None:
+        raise BadMessageError(bag_dir, f'{layout.JOINT_CTRL_SINGLE} has {bad} positions, expected 7')
+    return times, np.stack([np.asarray(m.position[:7], np.float64) for m in msgs])
+
+
+def _image_stack(bag_dir: Path, topic: str, msgs: list, decode) -> tuple:
+    times, msgs = _sorted_by_stamp(msgs)
+    try:
+        frames = [decode(m) for m in msgs]
+    except ValueError as err:
+        raise BadMessageError(bag_dir, f'{topic}: {err}') from err
+    shapes = {f.shape for f in frames}
+    if len(shapes) > 1:
+        raise BadMessageError(bag_dir, f'{topic} frames change size: {sorted(shapes)}')
+    return times, np.stack(frames)
+
+
+def _camera_model(streams: dict, custom: dict) -> CameraModel | None:
+    infos = streams[layout.COLOR_CAMERA_INFO]
+    if not infos:
+        return None
+    info = infos[0]
+    extr = json.loads(custom[layout.KEY_CAMERA]) if layout.KEY_CAMERA in custom else None
+    if extr is not None:
+        base_T_camera = np.asarray(extr['base_T_camera'], np.float64)
+    elif streams[layout.TF_STATIC]:
+        base_T_camera = _tf_matrix(streams[layout.TF_STATIC][0].transforms[0].transform)
+    else:
+        base_T_camera = np.full((4, 4), np.nan)  # extrinsics were not recorded
+    return CameraModel(width=int(info.width), height=int(info.height),
+                       k=np.asarray(info.k, np.float64).reshape(3, 3), base_T_camera=base_T_camera,
+                       frame_id=info.header.frame_id or CameraModel.frame_id)
+
+
+def _tf_matrix(transform) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+    r = transform.rotation
+    m = np.eye(4)
+    m[:3, :3] = Rotation.from_quat([r.x, r.y, r.z, r.w]).as_matrix()
+    m[:3, 3] = [transform.translation.x, transform.translation.y, transform.translation.z]
+    return m
+
+
+def _custom_data(reader: Reader) -> dict:
+    return dict(getattr(reader.storage, 'metadata').custom or {})
+
+
+def read_episode(bag_dir, recover: bool = False) -> EpisodeLog:
+    """Read one episode bag.
+
+    Args:
+        bag_dir: the rosbag2 directory.
+        recover: when metadata.yaml is missing, index the storage file itself (the episode
+            metadata and camera extrinsics kept in custom_data are then lost).
+
+    Returns:
+        The EpisodeLog, streams sorted by header stamp (s), joints taken by name.
+
+    Raises:
+        CorruptBagError: missing/garbled metadata or storage file, truncated storage.
+        MissingTopicError: no /joint_states or no /camera/color/image_raw.
+        WrongRobotError: /joint_states lacks joint1..joint6.
+        BadMessageError: inconsistent arrays or unsupported image encodings.
+    """
+    bag_dir = Path(bag_dir)
+    reader = _open_reader(bag_dir, recover)
+    try:
+        custom = _custom_data(reader)
+        streams = _read_messages(bag_dir, reader)
+    finally:
+        reader.close()
+    jt, q, qd, grip = _joint_arrays(bag_dir, streams[layout.JOINT_STATES])
+    ct, cmd = _command_arrays(bag_dir, streams[layout.JOINT_CTRL_SINGLE])
+    it, rgb = _image_stack(bag_dir, layout.COLOR_IMAGE, streams[layout.COLOR_IMAGE], messages.decode_color)
+    depth = None
+    if streams[layout.DEPTH_IMAGE]:
+        _dt, depth = _image_stack(bag_dir, layout.DEPTH_IMAGE, streams[layout.DEPTH_IMAGE],
+                                  messages.decode_depth)
+    try:
+        metadata = json.loads(custom.get(layout.KEY_EPISODE, '{}'))
+        camera = _camera_model(streams, custom)
+    except (ValueError, KeyError, TypeError) as err:
+        raise CorruptBagError(bag_dir, f'bad custom_data entry: {err}') from err
+    return EpisodeLog(joint_times=jt, q=q, qd=qd, gripper=grip, cmd_times=ct, cmd=cmd,
+                      image_times=it, rgb=rgb, depth=depth, camera=camera, metadata=metadata)
+
+
+def load_episodes(directory, skip_bad: bool = True, recover: bool = False) -> tuple:
+    """Load every bag at or below `directory`, in sorted path order.
+
+    Args:
+        directory: a folder of bag directories (or one bag directory).
+        skip_bad: collect the errors of unusable bags and go on; False raises the first.
+        recover: passed to `read_episode`.
+
+    Returns:
+        (episodes: list[EpisodeLog], errors: list[BagError]).
+    """
+    episodes, errors = [], []
+    for bag in find_bags(directory):
+        try:
+            episodes.append(read_episode(bag, recover=recover))
+        except BagError as err:
+            if not skip_bad:
+                raise
+            errors.append(err)
+    return episodes, errors

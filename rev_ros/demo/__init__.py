@@ -1,0 +1,1 @@
+"""The `rev demo` main job: three nodes over DDS, a planner stand-in, a video and a plot."""

@@ -1,0 +1,48 @@
+"""Declare a node's ROS parameters from a config dataclass, one parameter per field.
+
+Fields keep their dataclass defaults, so `--ros-args --params-file config/nodes/<node>.yaml`
+overrides any subset. Supported field types: bool, int, float, str and lists of those.
+"""
+import dataclasses
+import sys
+
+
+def declare_from_dataclass(node, config):
+    """Declare every field of `config` as a parameter of `node` and return the resolved copy.
+
+    Args:
+        node: an rclpy Node.
+        config: a dataclass instance holding the defaults.
+
+    Returns:
+        A new instance of the same dataclass with the values the node was started with.
+    """
+    values = {}
+    for f in dataclasses.fields(config):
+        default = getattr(config, f.name)
+        if isinstance(default, tuple):
+            default = list(default)
+        value = node.declare_parameter(f.name, default).value
+        if isinstance(getattr(config, f.name), tuple):
+            value = tuple(value)
+        values[f.name] = value
+    return dataclasses.replace(config, **values)
+
+
+def wants_help(argv=None) -> bool:
+    """True when the command line asks for --help / -h (outside --ros-args)."""
+    args = sys.argv[1:] if argv is None else argv
+    if '--ros-args' in args:
+        args = args[:args.index('--ros-args')]
+    return '--help' in args or '-h' in args
+
+
+def print_help(name: str, description: str, config) -> None:
+    """Print a node's usage: what it does and its parameters with defaults."""
+    print(f'usage: ros2 run rev_ros {name} [--ros-args -p name:=value | --params-file FILE | -r from:=to]')
+    print()
+    print(description.strip())
+    print()
+    print('parameters (name: default):')
+    for f in dataclasses.fields(config):
+        print(f'  {f.name}: {getattr(config, f.name)!r}')

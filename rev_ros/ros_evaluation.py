@@ -1,0 +1,65 @@
+"""`rev eval --ros`: the same episodes as the in-process harness, run through the real nodes
+(sim_bridge_node, ik_node, policy_node as separate processes over DDS)."""
+import argparse
+import tempfile
+
+import numpy as np
+from tqdm import tqdm
+
+from rev_ros.evaluation import METHODS, EpisodeOutcome, referring_point_for
+
+
+def _policy_args(checkpoint, method: str) -> list:
+    spec = METHODS[method]
+    args = ['-p', f'checkpoint:={checkpoint}', '-p', 'auto_start:=false', '-p', f'interpolator:={spec["interpolator"]}']
+    if spec['tpp_every']:
+        args += ['-p', f'tpp_every:={spec["tpp_every"]}']
+    return args
+
+
+def run_ros_episode(task_name: str, seed: int, checkpoint, method: str, point, timeout_s: float = 60.0):
+    """One episode through the nodes; returns (task_success, tcp_path (T, 3))."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from rev_ros.cli.demo import NODES, _run_episode
+    from rev_ros.demo.observer import DemoObserver
+    from rev_ros.demo.processes import NodeProcesses, ros_env
+    ros_args = {'sim_bridge_node': ['-p', f'task:={task_name}', '-p', f'seed:={seed}'], 'ik_node': [],
+                'policy_node': _policy_args(checkpoint, method)}
+    args = argparse.Namespace(task=task_name, seed=seed, point_delay=0.3, timeout=timeout_s)
+    rclpy.init()
+    observer = DemoObserver()
+    executor = SingleThreadedExecutor()
+    executor.add_node(observer)
+    try:
+        with tempfile.TemporaryDirectory() as logs, NodeProcesses(logs, ros_env()) as procs:
+            for name, module in NODES:
+                procs.start(name, module, ros_args[name])
+            _run_episode(args, observer, executor, procs, point)
+        success = str(observer.task_status.get('success_so_far', 'False')).lower() == 'true'
+        return success, observer.tcp_path()
+    finally:
+        executor.shutdown()
+        observer.destroy_node()
+        rclpy.try_shutdown()
+
+
+def run_through_nodes(task_name: str, checkpoint, seeds, grid, progress: bool = True):
+    """Evaluate (method, setting) pairs on seeds through the nodes; list of EpisodeOutcome."""
+    from sim_bridge.tasks import load_task
+    from sim_bridge.world import SimWorld
+    task = load_task(task_name)
+    world = SimWorld(task)
+    outcomes = []
+    try:
+        for method, setting, seed in tqdm([(m, s, x) for m, s in grid for x in seeds], desc='eval --ros',
+                                          unit='ep', disable=not progress):
+            world.reset(seed)
+            point = referring_point_for(setting, task, world.tcp_pose()[:3], world.object_position(), seed)
+            success, path = run_ros_episode(task_name, seed, checkpoint, method, point)
+            dist = None if point is None or not len(path) else float(np.min(np.linalg.norm(path - point, axis=1)))
+            outcomes.append(EpisodeOutcome(task_name, setting, method, seed, success, dist, path, float(task.dt)))
+    finally:
+        world.close()
+    return outcomes

@@ -1,0 +1,267 @@
+"""Cartesian servo of the PiPER tcp: validated pose targets -> IK -> jerk-limited joint stream.
+
+`ArmServo` holds no rclpy; `ik_node` and the in-process rollout drive it the same way::
+
+    servo = ArmServo(ServoConfig(rate_hz=240), kin)
+    servo.reset(q_measured)
+    verdict = servo.set_target(position, quat_xyzw, stamp_s)     # whenever a target arrives
+    cmd = servo.update(now_s)                                    # once per cycle, at rate_hz
+
+Status codes (in the spirit of MoveIt Servo), reported in `ServoCommand.status`:
+
+| status                  | meaning                                                          |
+|-------------------------|------------------------------------------------------------------|
+| ok                      | tracking the latest accepted target                              |
+| joint_bound             | the IK goal sits at a joint limit (margin-shrunk)                |
+| near_singularity        | the IK goal is close to a singular configuration (damped)        |
+| unreachable             | target out of reach: moving to the closest reachable pose        |
+| invalid_input           | last target rejected: NaN/inf, zero quaternion or wrong frame    |
+| out_of_workspace        | last target rejected: outside the workspace box                  |
+| stale_target_stopping   | no fresh target for target_timeout_s: braking within the limits  |
+| holding                 | at rest after a stop (or before the first target)                |
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from rev_ros import robot
+from rev_ros.ik_solver import IkConfig, IkSolver
+from rev_ros.kinematics import PiperKinematics
+from rev_ros.motion import MOTION_LIMITS_FILE, JointTrajectoryGenerator, load_motion_limits
+
+STATUS_OK = 'ok'
+STATUS_STALE_STOPPING = 'stale_target_stopping'
+STATUS_HOLDING = 'holding'
+STATUS_JOINT_BOUND = 'joint_bound'
+STATUS_NEAR_SINGULARITY = 'near_singularity'
+STATUS_UNREACHABLE = 'unreachable'
+STATUS_INVALID_INPUT = 'invalid_input'
+STATUS_OUT_OF_WORKSPACE = 'out_of_workspace'
+STATUSES = (STATUS_OK, STATUS_STALE_STOPPING, STATUS_HOLDING, STATUS_JOINT_BOUND,
+            STATUS_NEAR_SINGULARITY, STATUS_UNREACHABLE, STATUS_INVALID_INPUT,
+            STATUS_OUT_OF_WORKSPACE)
+REJECTED = (STATUS_INVALID_INPUT, STATUS_OUT_OF_WORKSPACE)
+SHOULDER_POSITION = np.array([0.0, 0.0, 0.123])  # m, joint2 axis height above base_link
+
+
+@dataclass
+class ServoConfig:
+    """Servo parameters.
+
+    Args:
+        rate_hz: update() rate; the generator's cycle time is 1 / rate_hz.
+        target_timeout_s: a target older than this is stale: brake and hold.
+        frame: the only accepted target frame.
+        workspace_min: (3,) lower corner of the accepted target box in base_link, m.
+        workspace_max: (3,) upper corner, m (box: x -0.6..0.7, y -0.7..0.7, z 0..0.75 covers
+            the whole reach of the tool around the shoulder, minus the table below z = 0).
+        reach_radius_m: targets farther than this from the shoulder are reported unreachable
+            without changing how they are solved (closest reachable pose).
+        limits_file: motion limits YAML (bare names are looked up under config/).
+        velocity_feedforward: pass the goal's finite-difference velocity to the generator
+            (smoother tracking of streamed targets); 0 when False.
+        feedforward_scale: fraction of the joint velocity limits the feed-forward may use.
+    """
+
+    rate_hz: float = 200.0
+    target_timeout_s: float = 0.2
+    frame: str = robot.BASE_FRAME
+    workspace_min: tuple = (-0.6, -0.7, 0.0)
+    workspace_max: tuple = (0.7, 0.7, 0.75)
+    reach_radius_m: float = 0.75
+    limits_file: str = MOTION_LIMITS_FILE
+    velocity_feedforward: bool = False
+    feedforward_scale: float = 0.5
+
+    def __post_init__(self):
+        if self.rate_hz <= 0 or self.target_timeout_s <= 0:
+            raise ValueError('rate_hz and target_timeout_s must be positive')
+        if np.any(np.asarray(self.workspace_min) >= np.asarray(self.workspace_max)):
+            raise ValueError('workspace_min must be below workspace_max on every axis')
+
+    @property
+    def dt(self) -> float:
+        """Cycle time, s."""
+        return 1.0 / self.rate_hz
+
+
+@dataclass
+class TargetVerdict:
+    """What set_target did with a target.
+
+    Args:
+        accepted: True when the target became the new goal.
+        status: one of STATUSES.
+        message: human-readable detail.
+    """
+
+    accepted: bool
+    status: str
+    message: str = ''
+
+
+@dataclass
+class ServoCommand:
+    """One cycle of the commanded joint stream.
+
+    Args:
+        q: (6,) joint positions, rad.
+        qd: (6,) joint velocities, rad/s.
+        qdd: (6,) joint accelerations, rad/s^2.
+        status: one of STATUSES.
+        status_message: human-readable detail.
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    status: str
+    status_message: str = ''
+
+
+def clamp_gripper(opening_m: float) -> float:
+    """Gripper opening clipped to 0 .. 0.08 m; NaN/inf -> ValueError."""
+    value = float(opening_m)
+    if not np.isfinite(value):
+        raise ValueError(f'gripper opening must be finite, got {opening_m!r}')
+    return float(np.clip(value, robot.GRIPPER_MIN_M, robot.GRIPPER_MAX_M))
+
+
+class ArmServo:
+    """Turns a stream of tcp pose targets into safe joint commands.
+
+    Args:
+        cfg: servo parameters.
+        kin: the PiPER model (a new one when None).
+        ik_cfg: IK parameters (defaults when None).
+    """
+
+    def __init__(self, cfg: ServoConfig = None, kin: PiperKinematics = None, ik_cfg: IkConfig = None):
+        self.cfg = cfg or ServoConfig()
+        self.kin = kin or PiperKinematics()
+        self.ik = IkSolver(self.kin, ik_cfg or IkConfig())
+        self.limits = load_motion_limits(self.cfg.limits_file)
+        self.generator = JointTrajectoryGenerator(self.limits, self.kin.lower, self.kin.upper,
+                                                  self.cfg.dt)
+        self._ws_min = np.asarray(self.cfg.workspace_min, dtype=float)
+        self._ws_max = np.asarray(self.cfg.workspace_max, dtype=float)
+        self._vff_max = self.cfg.feedforward_scale * np.asarray(self.limits.max_velocity)
+        self.reset(robot.HOME_Q)
+
+    def reset(self, q_measured) -> None:
+        """Restart at rest from measured joints (6,) rad; forget any target."""
+        self.generator.reset(q_measured)
+        self.q_goal = self.generator.q.copy()
+        self.last_stamp = None
+        self._goal_stamp = None
+        self.status, self.message = STATUS_HOLDING, 'no target yet'
+        self.last_ik = None
+
+    @property
+    def has_target(self) -> bool:
+        """True once a target was accepted since the last reset."""
+        return self.last_stamp is not None
+
+    def set_target(self, position, quat_xyzw=None, stamp_s: float = 0.0,
+                   frame_id: str = robot.BASE_FRAME) -> TargetVerdict:
+        """Validate a tcp target, solve IK (warm start) and hand the joint goal to the generator.
+
+        Args:
+            position: (3,) tcp position in frame_id, m; or a (7,) pose x y z qx qy qz qw
+                with quat_xyzw None (the INTERFACES.md form `set_target(pose7, stamp_s)`).
+            quat_xyzw: (4,) orientation (normalised here).
+            stamp_s: target time stamp, s (same clock as update's now_s).
+            frame_id: frame of the target; must equal cfg.frame.
+
+        Returns:
+            TargetVerdict; rejected targets leave the current goal untouched.
+        """
+        try:
+            p, quat = self._parse(position, quat_xyzw, stamp_s, frame_id)
+        except ValueError as err:
+            return self._reject(STATUS_INVALID_INPUT, str(err))
+        if np.any(p < self._ws_min) or np.any(p > self._ws_max):
+            return self._reject(STATUS_OUT_OF_WORKSPACE,
+                                f'target {np.round(p, 3).tolist()} outside workspace box '
+                                f'{self._ws_min.tolist()}..{self._ws_max.tolist()}')
+        result = self.ik.solve(p, quat, self.q_goal)
+        self._hand_goal(result.q, float(stamp_s))
+        self.last_ik = result
+        self.status, self.message = self._ik_status(result, p)
+        return TargetVerdict(True, self.status, self.message)
+
+    def _parse(self, position, quat_xyzw, stamp_s, frame_id):
+        """Checked (3,) position and unit (4,) quaternion, or ValueError."""
+        if frame_id != self.cfg.frame:
+            raise ValueError(f"target frame '{frame_id}' is not '{self.cfg.frame}'")
+        values = np.asarray(position, dtype=float).ravel()
+        if quat_xyzw is None:
+            if values.size != 7:
+                raise ValueError(f'pose must have 7 values, got {values.size}')
+            values, quat_xyzw = values[:3], values[3:]
+        quat = np.asarray(quat_xyzw, dtype=float).ravel()
+        if values.size != 3 or quat.size != 4:
+            raise ValueError(f'need position (3,) and quaternion (4,), got {values.size}, {quat.size}')
+        if not (np.all(np.isfinite(values)) and np.all(np.isfinite(quat)) and np.isfinite(stamp_s)):
+            raise ValueError('target contains NaN or inf')
+        norm = float(np.linalg.norm(quat))
+        if norm < 1e-6:
+            raise ValueError('quaternion has zero length')
+        return values, quat / norm
+
+    def _reject(self, status: str, message: str) -> TargetVerdict:
+        self.status, self.message = status, message
+        return TargetVerdict(False, status, message)
+
+    def _hand_goal(self, q_goal, stamp_s: float) -> None:
+        """Give the generator a new goal, with a finite-difference feed-forward velocity."""
+        velocity = None
+        if self.cfg.velocity_feedforward and self._goal_stamp is not None:
+            dt = stamp_s - self._goal_stamp
+            if 0.0 < dt <= self.cfg.target_timeout_s:
+                velocity = np.clip((q_goal - self.q_goal) / dt, -self._vff_max, self._vff_max)
+        self.generator.set_target(q_goal, velocity)
+        self.q_goal = np.asarray(q_goal, dtype=float).copy()
+        self._goal_stamp = stamp_s
+        self.last_stamp = stamp_s
+
+    def _ik_status(self, result, p):
+        dist = float(np.linalg.norm(p - SHOULDER_POSITION))
+        if not result.reachable or dist > self.cfg.reach_radius_m:
+            return STATUS_UNREACHABLE, (
+                f'closest reachable pose: {1000 * result.position_error_m:.1f} mm, '
+                f'{np.degrees(result.rotation_error_rad):.1f} deg off')
+        if result.at_joint_limit:
+            return STATUS_JOINT_BOUND, 'IK goal at a joint limit'
+        if result.near_singularity:
+            return STATUS_NEAR_SINGULARITY, 'IK goal near a singularity (damped)'
+        return STATUS_OK, ''
+
+    def update(self, now_s, q_measured=None) -> ServoCommand:
+        """Advance one cycle (call at cfg.rate_hz).
+
+        Args:
+            now_s: current time, s (same clock as the target stamps). For the INTERFACES.md
+                order `update(q_measured6, now_s)` the two arguments are swapped back.
+            q_measured: (6,) measured joints, rad; accepted for interface compatibility, not
+                used (the servo integrates its own jerk-limited state; call reset() to resync).
+
+        Returns:
+            ServoCommand for this cycle.
+        """
+        if np.ndim(now_s) > 0:  # legacy order update(q_measured, now_s)
+            now_s, q_measured = q_measured, now_s
+        now_s = float(now_s)
+        stale = self.last_stamp is None or now_s - self.last_stamp > self.cfg.target_timeout_s
+        if stale and not self.generator.stopping:
+            self.generator.stop()
+        q, qd, qdd = self.generator.update()
+        status, message = self._cycle_status(stale)
+        return ServoCommand(q, qd, qdd, status, message)
+
+    def _cycle_status(self, stale: bool):
+        if not stale:
+            return self.status, self.message
+        if self.generator.at_rest:
+            return STATUS_HOLDING, 'holding position' if self.has_target else 'no target yet'
+        return STATUS_STALE_STOPPING, f'no target for {self.cfg.target_timeout_s} s: braking'

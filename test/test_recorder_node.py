@@ -1,0 +1,172 @@
+"""recorder_node over real DDS: bags survive Ctrl-C, SIGTERM and SIGKILL; services start/stop episodes."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import Image, JointState
+from std_srvs.srv import Trigger
+
+from rev_msgs_py import qos, topics
+from rev_msgs_py.image import numpy_to_image
+from rev_msgs_py.joint_state import build_joint_state
+from rev_ros.bags import find_bags, layout, read_episode
+
+pytestmark = [pytest.mark.ros]
+
+RATE_HZ = 30.0
+FLUSH_S = 0.2
+NAMES = list(layout.JOINT_STATE_NAMES)
+SIZE = 16
+
+
+def frame(i: int) -> np.ndarray:
+    """A small rgb8 frame whose pixels encode its index."""
+    img = np.zeros((SIZE, SIZE, 3), np.uint8)
+    img[..., 0], img[..., 1], img[..., 2] = i % 256, np.arange(SIZE)[None, :], np.arange(SIZE)[:, None]
+    return img
+
+
+class Publisher:
+    """The test's side: publishes joint states and images on namespaced topics."""
+
+    def __init__(self, ns: str):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = Node('recorder_test_pub', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.joints = self.node.create_publisher(JointState, ns + topics.JOINT_STATES, qos.STATE)
+        self.images = self.node.create_publisher(Image, ns + topics.COLOR_IMAGE, qos.SENSOR_DATA)
+        self.ns = ns
+        self.stamps = []
+
+    def wait_matched(self, proc, timeout=30.0):
+        deadline = time.monotonic() + timeout
+        while self.joints.get_subscription_count() < 1 or self.images.get_subscription_count() < 1:
+            assert proc.poll() is None, proc.stdout.read().decode(errors='replace')
+            assert time.monotonic() < deadline, 'recorder never subscribed'
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def publish_for(self, seconds: float, until=None):
+        """Publish at RATE_HZ for `seconds`; stamps continue from the last call."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            i = len(self.stamps)
+            t = 1.0 + i / RATE_HZ
+            q = np.append(np.full(6, 0.01 * i), 0.05)
+            self.joints.publish(build_joint_state(NAMES, q, np.zeros(7), stamp=t))
+            self.images.publish(numpy_to_image(frame(i), 'rgb8', topics.CAMERA_OPTICAL_FRAME, stamp=t))
+            self.stamps.append(t)
+            time.sleep(1.0 / RATE_HZ)
+
+    def call(self, service: str, timeout=10.0):
+        client = self.node.create_client(Trigger, service)
+        assert client.wait_for_service(timeout_sec=timeout), f'{service} not offered'
+        future = client.call_async(Trigger.Request())
+        self.executor.spin_until_future_complete(future, timeout_sec=timeout)
+        return future.result()
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def start_recorder(tmp_path, ns: str, auto_start: bool):
+    remaps = []
+    for topic in (topics.JOINT_STATES, topics.JOINT_CTRL_SINGLE, topics.COLOR_IMAGE,
+                  topics.DEPTH_IMAGE, topics.COLOR_CAMERA_INFO):
+        remaps += ['-r', f'{topic}:={ns}{"" if topic.startswith("/") else "/"}{topic}']
+    cmd = [sys.executable, '-m', 'rev_ros.nodes.recorder_node', '--ros-args',
+           '-r', f'__node:=recorder_{os.getpid()}', '-p', f'out_dir:={tmp_path}',
+           '-p', f'auto_start:={str(auto_start).lower()}', '-p', 'task:=lift', '-p', 'seed:=7',
+           '-p', f'flush_period_s:={FLUSH_S}', *remaps]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+
+
+@pytest.fixture
+def rig(tmp_path):
+    ns = f'/rec_test_{os.getpid()}'
+    pub = Publisher(ns)
+    procs = []
+
+    def launch(auto_start=True):
+        proc = start_recorder(tmp_path, ns, auto_start)
+        procs.append(proc)
+        pub.wait_matched(proc)
+        return proc
+    try:
+        yield tmp_path, pub, launch
+    finally:
+        for proc in procs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait(timeout=5)
+        pub.close()
+
+
+def read_only_bag(tmp_path):
+    bags = find_bags(tmp_path)
+    assert len(bags) == 1, bags
+    return read_episode(bags[0])
+
+
+def test_sigkill_leaves_bag_readable_up_to_last_flush(rig):
+    tmp_path, pub, launch = rig
+    proc = launch(auto_start=True)
+    pub.publish_for(1.5)
+    kill_index = len(pub.stamps)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=5)
+    pub.publish_for(0.2)  # published after the kill: must not be there
+    log = read_only_bag(tmp_path)
+    n = len(log.joint_times)
+    assert n <= kill_index
+    # Everything older than two flush periods (plus DDS slack) before the kill is durable.
+    assert n >= kill_index - int((2 * FLUSH_S + 0.5) * RATE_HZ), (n, kill_index)
+    np.testing.assert_allclose(log.joint_times, pub.stamps[:n], atol=1e-9)  # a clean prefix
+    np.testing.assert_allclose(log.q[:, 0], 0.01 * np.arange(n))
+    first = int(round((log.image_times[0] - 1.0) * RATE_HZ))
+    np.testing.assert_array_equal(log.rgb[0], frame(first))
+    assert log.metadata['task'] == 'lift' and log.metadata['seed'] == 7
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_signal_closes_bag_cleanly(rig, sig):
+    tmp_path, pub, launch = rig
+    proc = launch(auto_start=True)
+    pub.publish_for(1.0)
+    time.sleep(0.3)  # let the last messages arrive
+    proc.send_signal(sig)
+    assert proc.wait(timeout=15) == 0, proc.stdout.read().decode(errors='replace')
+    log = read_only_bag(tmp_path)
+    np.testing.assert_allclose(log.joint_times, pub.stamps, atol=1e-9)  # reliable: every sample
+    assert len(log.image_times) >= 0.8 * len(pub.stamps)  # best effort on loopback
+    assert log.metadata['stop_reason'] == 'shutdown'
+
+
+def test_services_start_and_stop_episodes(rig):
+    tmp_path, pub, launch = rig
+    proc = launch(auto_start=False)
+    name = f'/recorder_{os.getpid()}'
+    assert not pub.call(f'{name}/stop_episode').success  # nothing to stop yet
+    for _episode in range(2):
+        assert pub.call(f'{name}/start_episode').success
+        assert not pub.call(f'{name}/start_episode').success  # one at a time
+        pub.publish_for(0.5)
+        time.sleep(0.3)
+        reply = pub.call(f'{name}/stop_episode')
+        assert reply.success, reply.message
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=15)
+    logs = [read_episode(b) for b in find_bags(tmp_path)]
+    assert len(logs) == 2
+    assert logs[0].joint_times[-1] < logs[1].joint_times[0]
+    assert all(log.metadata['stop_reason'] == 'service' for log in logs)
