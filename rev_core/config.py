@@ -65,7 +65,7 @@ class EncoderConfig:
     """
 
     image_size: int = 64
-    channels: list = field(default_factory=lambda: [16, 32, 32, 32])
+    channels: list = field(default_factory=lambda: [8, 16, 32, 32])
     proprio_hidden: int = 64
     feature_dim: int = 128
 

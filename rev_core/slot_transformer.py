@@ -63,7 +63,7 @@ class SlotTransformer(nn.Module):
         self.slot = nn.Linear(ACTION_DIM, cfg.width)
         self.point = nn.Linear(3, cfg.width)
         self.obs = nn.Linear(feature_dim, cfg.width)
-        self.type = nn.Parameter(torch.randn(1, 3, cfg.width) * 0.02)  # obs, point, slot types
+        self.token_type = nn.Parameter(torch.randn(1, 3, cfg.width) * 0.02)  # obs, point, slot types
         self.learned_pe = nn.Embedding(n1, cfg.width) if cfg.slot_pe == 'learned' else None
         self.encoder = make_encoder(cfg)
         self.norm = nn.LayerNorm(cfg.width)
@@ -88,8 +88,8 @@ class SlotTransformer(nn.Module):
             (B, N1) logits; slots <= i are set to -inf.
         """
         slots = build_slots(history, split)  # (B, N1, 8)
-        x = self.slot(slots) + self.pe(slot_pe_index(split, self.n1)) + self.type[:, 2:]
-        head = torch.stack([self.obs(obs_feature) + self.type[0, 0], self.point(point) + self.type[0, 1]], 1)
+        x = self.slot(slots) + self.pe(slot_pe_index(split, self.n1)) + self.token_type[:, 2:]
+        head = torch.stack([self.obs(obs_feature) + self.token_type[0, 0], self.point(point) + self.token_type[0, 1]], 1)
         h = self.norm(self.encoder(torch.cat([head, x], dim=1)))[:, 2:]  # (B, N1, W)
         logits = self.logit(h).squeeze(-1)
         return logits.masked_fill(~future_slot_mask(split, self.n1), float('-inf'))

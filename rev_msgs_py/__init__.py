@@ -8,7 +8,7 @@ from rev_msgs_py import qos, topics
 from rev_msgs_py.camera_info import camera_info_to_intrinsics, intrinsics_to_camera_info
 from rev_msgs_py.errors import FrameError, ImageFormatError, JointStateError, MessageError, NonFiniteError
 from rev_msgs_py.geometry import (
-    make_point_stamped, point_stamped_to_referring_point, pose7_to_pose_stamped, pose_msg_to_pose,
+    frames_from_poses, make_point_stamped, point_stamped_to_referring_point, pose7_to_pose_stamped, pose_msg_to_pose,
     pose_stamped_to_pose, pose_stamped_to_pose7, pose_to_pose_msg, pose_to_pose_stamped, transform_matrix)
 from rev_msgs_py.image import image_to_numpy, numpy_to_image, to_rgb
 from rev_msgs_py.joint_state import build_joint_state, joint_positions, joint_velocities
@@ -26,7 +26,7 @@ __all__ = [
     'joint_positions', 'joint_velocities', 'build_joint_state',
     'point_stamped_to_referring_point', 'make_point_stamped', 'pose_stamped_to_pose',
     'pose_to_pose_stamped', 'pose_msg_to_pose', 'pose_to_pose_msg', 'pose7_to_pose_stamped',
-    'pose_stamped_to_pose7', 'transform_matrix',
+    'pose_stamped_to_pose7', 'transform_matrix', 'frames_from_poses',
     'make_path', 'make_marker_array', 'referring_point_marker', 'tcp_path_marker', 'anchors_marker',
     'text_marker', 'delete_all_marker',
     'make_status', 'status_values', 'status_level',

@@ -53,6 +53,28 @@ def transform_matrix(position, quat_xyzw) -> np.ndarray:
     return T
 
 
+def frames_from_poses(frame_poses) -> dict:
+    """Known-frame table for point_stamped_to_referring_point from pose vectors (e.g. ROS parameters).
+
+    Args:
+        frame_poses: {frame_id: (7,) x y z qx qy qz qw}, the pose of each frame in base_link.
+
+    Returns:
+        {frame_id: base_T_frame (4, 4)}.
+
+    Raises:
+        MessageError: a pose does not have 7 values, or its quaternion is degenerate.
+        NonFiniteError: a pose holds NaN or inf.
+    """
+    frames = {}
+    for frame_id, pose in frame_poses.items():
+        pose = np.asarray(pose, dtype=float).ravel()
+        if pose.size != 7:
+            raise MessageError(f'pose of frame {frame_id!r} needs 7 values (x y z qx qy qz qw), got {pose.size}')
+        frames[frame_id] = transform_matrix(pose[:3], pose[3:])
+    return frames
+
+
 def _frame_transform(frame_id: str, known_frames) -> np.ndarray:
     if not frame_id:
         raise FrameError('header.frame_id is empty; expected base_link or a configured frame')

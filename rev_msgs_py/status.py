@@ -6,7 +6,7 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
 LEVELS = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
           'error': DiagnosticStatus.ERROR, 'stale': DiagnosticStatus.STALE}
-LEVEL_NAMES = {int.from_bytes(v, 'little') if isinstance(v, bytes) else int(v): k for k, v in LEVELS.items()}
+LEVEL_NAMES = {v: k for k, v in LEVELS.items()}  # keys are one-byte `bytes`, as the message stores them
 
 
 def _format_value(value) -> str:
@@ -48,6 +48,5 @@ def status_values(msg: DiagnosticStatus) -> dict:
 
 def status_level(msg: DiagnosticStatus) -> str:
     """Level name ('ok', 'warn', 'error', 'stale') of a status message."""
-    raw = msg.level
-    code = int.from_bytes(raw, 'little') if isinstance(raw, bytes) else int(raw)
-    return LEVEL_NAMES.get(code, str(code))
+    raw = msg.level if isinstance(msg.level, bytes) else bytes([int(msg.level)])
+    return LEVEL_NAMES.get(raw, f'level {raw[0]}')

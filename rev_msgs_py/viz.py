@@ -17,10 +17,11 @@ NS_TCP_PATH = 'tcp_path'
 NS_ANCHORS = 'anchors'
 NS_TEXT = 'text'
 
-RED = (1.0, 0.1, 0.1, 1.0)
-GREEN = (0.1, 0.8, 0.2, 1.0)
-BLUE = (0.2, 0.4, 1.0, 1.0)
-ORANGE = (1.0, 0.6, 0.0, 1.0)
+# RGBA colours; components are exact in float32 (ColorRGBA's type), so they survive the wire unchanged.
+RED = (1.0, 0.125, 0.125, 1.0)
+GREEN = (0.125, 0.75, 0.25, 1.0)
+BLUE = (0.25, 0.5, 1.0, 1.0)
+ORANGE = (1.0, 0.625, 0.0, 1.0)
 WHITE = (1.0, 1.0, 1.0, 1.0)
 
 

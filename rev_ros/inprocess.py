@@ -21,6 +21,7 @@ import numpy as np
 
 from rev_ros.episode_log import CameraModel, EpisodeLog
 from sim_bridge.expert import ScriptedExpert
+from sim_bridge.referring_points import episode_via_point
 
 
 @dataclass
@@ -165,7 +166,8 @@ def run_episode(world, controller, servo, seed: int, *, max_steps: int | None = 
         seed: layout seed.
         max_steps: control-step limit; defaults to world.task.max_steps.
         referring_point: (3,) point in base_link the tcp should pass (m); also handed to the
-            controller's set_referring_point(p) when it has one.
+            controller's set_referring_point(p) when it has one. For a -via task without a
+            point, the episode's via point (sim_bridge.referring_points.episode_via_point) is used.
         record: collect an EpisodeLog.
         camera_rate_hz: camera frame rate of the log, Hz.
         image_every_chunk: render a fresh frame for every observation; False gives rgb=None
@@ -181,6 +183,8 @@ def run_episode(world, controller, servo, seed: int, *, max_steps: int | None = 
     servo.reset(world.state().q6)
     substeps = max(1, int(round(task.dt * hz)))
     max_steps = task.max_steps if max_steps is None else int(max_steps)
+    if referring_point is None and task.via:
+        referring_point = episode_via_point(world, seed)
     point = None if referring_point is None else np.asarray(referring_point, dtype=float)
     rec = _Recorder(world, max(1, int(round(hz / joint_rate_hz))), max(1, int(round(hz / camera_rate_hz)))) \
         if record else None

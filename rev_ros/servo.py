@@ -119,6 +119,14 @@ class ServoCommand:
     status_message: str = ''
 
 
+def _as_float(value) -> float:
+    """value as a float, NaN when it is not a number."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return float('nan')
+
+
 def clamp_gripper(opening_m: float) -> float:
     """Gripper opening clipped to 0 .. 0.08 m; NaN/inf -> ValueError."""
     value = float(opening_m)
@@ -156,6 +164,7 @@ class ArmServo:
         self._goal_stamp = None
         self.status, self.message = STATUS_HOLDING, 'no target yet'
         self.last_ik = None
+        self._rejected = None  # (status, message, stamp_s) of the latest rejected target
 
     @property
     def has_target(self) -> bool:
@@ -178,15 +187,17 @@ class ArmServo:
         """
         try:
             p, quat = self._parse(position, quat_xyzw, stamp_s, frame_id)
-        except ValueError as err:
-            return self._reject(STATUS_INVALID_INPUT, str(err))
+        except (TypeError, ValueError) as err:
+            return self._reject(STATUS_INVALID_INPUT, str(err), _as_float(stamp_s))
         if np.any(p < self._ws_min) or np.any(p > self._ws_max):
             return self._reject(STATUS_OUT_OF_WORKSPACE,
                                 f'target {np.round(p, 3).tolist()} outside workspace box '
-                                f'{self._ws_min.tolist()}..{self._ws_max.tolist()}')
+                                f'{self._ws_min.tolist()}..{self._ws_max.tolist()}',
+                                float(stamp_s))
         result = self.ik.solve(p, quat, self.q_goal)
         self._hand_goal(result.q, float(stamp_s))
         self.last_ik = result
+        self._rejected = None
         self.status, self.message = self._ik_status(result, p)
         return TargetVerdict(True, self.status, self.message)
 
@@ -202,15 +213,17 @@ class ArmServo:
         quat = np.asarray(quat_xyzw, dtype=float).ravel()
         if values.size != 3 or quat.size != 4:
             raise ValueError(f'need position (3,) and quaternion (4,), got {values.size}, {quat.size}')
-        if not (np.all(np.isfinite(values)) and np.all(np.isfinite(quat)) and np.isfinite(stamp_s)):
+        if not (np.all(np.isfinite(values)) and np.all(np.isfinite(quat))
+                and np.isfinite(_as_float(stamp_s))):
             raise ValueError('target contains NaN or inf')
         norm = float(np.linalg.norm(quat))
         if norm < 1e-6:
             raise ValueError('quaternion has zero length')
         return values, quat / norm
 
-    def _reject(self, status: str, message: str) -> TargetVerdict:
+    def _reject(self, status: str, message: str, stamp_s: float) -> TargetVerdict:
         self.status, self.message = status, message
+        self._rejected = (status, message, stamp_s if np.isfinite(stamp_s) else None)
         return TargetVerdict(False, status, message)
 
     def _hand_goal(self, q_goal, stamp_s: float) -> None:
@@ -256,12 +269,16 @@ class ArmServo:
         if stale and not self.generator.stopping:
             self.generator.stop()
         q, qd, qdd = self.generator.update()
-        status, message = self._cycle_status(stale)
+        status, message = self._cycle_status(stale, now_s)
         return ServoCommand(q, qd, qdd, status, message)
 
-    def _cycle_status(self, stale: bool):
+    def _cycle_status(self, stale: bool, now_s: float):
+        """Status of this cycle: tracking status, else braking, else a recent rejection, else holding."""
         if not stale:
             return self.status, self.message
-        if self.generator.at_rest:
-            return STATUS_HOLDING, 'holding position' if self.has_target else 'no target yet'
-        return STATUS_STALE_STOPPING, f'no target for {self.cfg.target_timeout_s} s: braking'
+        if not self.generator.at_rest:
+            return STATUS_STALE_STOPPING, f'no target for {self.cfg.target_timeout_s} s: braking'
+        rejected = self._rejected
+        if rejected and rejected[2] is not None and now_s - rejected[2] <= self.cfg.target_timeout_s:
+            return rejected[0], rejected[1]
+        return STATUS_HOLDING, 'holding position' if self.has_target else 'no target yet'

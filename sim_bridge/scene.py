@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
-TABLE_HALF_EXTENTS = (0.45, 0.55, 0.02)
-TABLE_CENTRE = (0.25, 0.0, -0.02)
+TABLE_HALF_EXTENTS = (0.55, 0.6, 0.02)
+TABLE_CENTRE = (0.15, 0.0, -0.02)
 PLATE_HEIGHT_M = 0.01
 ZONE_HEIGHT_M = 0.002
 CUBE_RGBA = (0.85, 0.15, 0.1, 1.0)

@@ -186,6 +186,11 @@ class SimWorld:
         gripper = float(js[6][0] + js[7][0])
         return RobotState(q, qd, gripper, self.tcp_pose(), self.time_s)
 
+    def gripper_velocity(self) -> float:
+        """Rate of change of the total opening, m/s."""
+        js = p.getJointStates(self.robot, self.finger_idx, physicsClientId=self.client)
+        return float(js[0][1] + js[1][1])
+
     def tcp_pose(self) -> np.ndarray:
         """(7,) tcp pose in base_link."""
         ls = p.getLinkState(self.robot, self.tcp_idx, computeForwardKinematics=True, physicsClientId=self.client)

@@ -5,6 +5,7 @@ clean. Executables come from setup.py's console_scripts (the NODES dict plus `re
 """
 import ast
 import os
+import shutil
 import stat
 import subprocess
 import sys
@@ -39,8 +40,12 @@ def source_leftovers():
 @pytest.fixture(scope='module')
 def install(tmp_path_factory):
     """Install prefix of a fresh merged colcon build of the repository."""
+    colcon = Path(sys.executable).parent / 'colcon'  # the venv's colcon, beside this interpreter
+    if not colcon.is_file():
+        colcon = shutil.which('colcon')
+    if not colcon:
+        pytest.skip('colcon is not installed (pip install colcon-common-extensions)')
     root = tmp_path_factory.mktemp('colcon')
-    colcon = Path(sys.executable).parent / 'colcon'
     before = source_leftovers()
     cmd = [str(colcon), '--log-base', str(root / 'log'), 'build', '--base-paths', str(REPO),
            '--build-base', str(root / 'build'), '--install-base', str(root / 'install'),

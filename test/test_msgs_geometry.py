@@ -7,7 +7,7 @@ from geometry_msgs.msg import Pose, PoseStamped
 
 from rev_msgs_py.errors import FrameError, MessageError, NonFiniteError
 from rev_msgs_py.geometry import (
-    make_point_stamped, point_stamped_to_referring_point, pose7_to_pose_stamped, pose_msg_to_pose,
+    frames_from_poses, make_point_stamped, point_stamped_to_referring_point, pose7_to_pose_stamped, pose_msg_to_pose,
     pose_stamped_to_pose, pose_stamped_to_pose7, pose_to_pose_msg, pose_to_pose_stamped,
     quaternion_to_matrix, transform_matrix)
 
@@ -114,3 +114,12 @@ def test_quaternion_matrix_matches_hand_rotation():
     T = transform_matrix([1.0, 2.0, 3.0], quat)
     np.testing.assert_allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-15)
     np.testing.assert_array_equal(T[:3, 3], [1.0, 2.0, 3.0])
+
+
+def test_frames_from_pose_parameters():
+    half = math.sqrt(0.5)
+    frames = frames_from_poses({'cam': [0.5, 0.0, 0.4, 0.0, 0.0, half, half]})  # rot_z(90 deg)
+    p = point_stamped_to_referring_point(make_point_stamped([0.1, 0.2, 0.3], 'cam'), frames)
+    np.testing.assert_allclose(p, [0.3, 0.1, 0.7], atol=1e-12)
+    with pytest.raises(MessageError, match='7 values'):
+        frames_from_poses({'cam': [0.0, 0.0, 0.0]})

@@ -4,6 +4,7 @@ import sys
 
 import pytest
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.time import Time as RosTime
 
 from rev_msgs_py import qos, topics
 from rev_msgs_py.time import as_stamp, seconds_to_stamp, stamp_to_seconds
@@ -44,6 +45,7 @@ def test_stamp_conversions():
     assert stamp_to_seconds(stamp) == pytest.approx(12.000000007, abs=1e-12)
     assert stamp_to_seconds(as_stamp(None)) == 0.0
     assert as_stamp(stamp) is stamp
+    assert as_stamp(RosTime(seconds=4, nanoseconds=5)) == seconds_to_stamp(4.000000005)  # via to_msg()
     with pytest.raises(ValueError, match='-1'):
         seconds_to_stamp(-1.0)
 

@@ -4,6 +4,9 @@ import math
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
+from nav_msgs.msg import Path
+from rclpy.serialization import deserialize_message, serialize_message
+from visualization_msgs.msg import MarkerArray
 from visualization_msgs.msg import Marker
 
 from rev_msgs_py.status import make_status, status_level, status_values
@@ -64,3 +67,15 @@ def test_status_roundtrip():
 def test_status_rejects_unknown_level():
     with pytest.raises(ValueError, match="'fatal'"):
         make_status('x', 'fatal', '')
+
+
+def test_builders_survive_wire_serialisation():
+    """The CDR round trip the middleware performs keeps every field (catches wrong field types)."""
+    points = np.array([[0.1, 0.0, 0.2], [0.2, 0.1, 0.2]])
+    array = make_marker_array(anchors_marker(points, highlight=0), text_marker('x', points[0]))
+    back = deserialize_message(serialize_message(array), MarkerArray)
+    assert back == array
+    path = make_path(np.tile([0.1, 0.2, 0.3, 0.0, 0.0, 0.0, 1.0], (3, 1)), stamp=1.5)
+    assert deserialize_message(serialize_message(path), Path) == path
+    status = make_status('n', 'error', 'bad', {'a': 1})
+    assert deserialize_message(serialize_message(status), DiagnosticStatus) == status

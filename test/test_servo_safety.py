@@ -48,7 +48,7 @@ def _run_stream(kin, seed):
         now = k / RATE_HZ
         if k < n_stream and k % TARGET_EVERY == 0:
             kind, p, quat, frame = _random_target(rng, kin, servo.q_goal)
-            verdicts.append((kind, servo.set_target(p, quat, now, frame)))
+            verdicts.append((kind, p, servo.set_target(p, quat, now, frame)))
         cmd = servo.update(now)
         qs.append(cmd.q)
         statuses.append(cmd.status)
@@ -90,13 +90,16 @@ def test_statuses_are_documented_and_rejections_typed(kin):
     assert set(statuses) <= set(STATUSES)
     expected = {'nan': STATUS_INVALID_INPUT, 'frame': STATUS_INVALID_INPUT,
                 'outside': STATUS_OUT_OF_WORKSPACE}
-    for kind, verdict in verdicts:
+    box_min, box_max = np.array(ServoConfig.workspace_min), np.array(ServoConfig.workspace_max)
+    for kind, p, verdict in verdicts:
         assert verdict.status in STATUSES
         if kind in expected:
             assert not verdict.accepted and verdict.status == expected[kind] and verdict.message
-        else:
+        elif np.all(p >= box_min) and np.all(p <= box_max):
             assert verdict.accepted and verdict.status not in REJECTED
-    assert any(v.status == STATUS_UNREACHABLE for k, v in verdicts if k == 'far')
+        else:  # a random nearby configuration can put the tcp above the box
+            assert not verdict.accepted and verdict.status == STATUS_OUT_OF_WORKSPACE
+    assert any(v.status == STATUS_UNREACHABLE for k, _, v in verdicts if k == 'far')
 
 
 def test_rejected_target_keeps_previous_goal(kin):

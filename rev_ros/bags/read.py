@@ -53,8 +53,23 @@ def _open_reader(bag_dir: Path, recover: bool) -> Reader:
         reader = Reader(target)
         reader.open()
     except Exception as err:  # rosbags raises ReaderError, OSError, apsw errors, ...
-        raise CorruptBagError(bag_dir, f'cannot open: {err}') from err
+        raise CorruptBagError(bag_dir, f'cannot open {_storage_names(bag_dir)}: {_describe(err)}') from err
     return reader
+
+
+def _storage_names(bag_dir: Path) -> str:
+    return ', '.join(p.name for p in storage_files(bag_dir)) or 'it (no .db3/.mcap file)'
+
+
+def _describe(err: Exception) -> str:
+    """One-line reason, with a hint for the usual cause of each rosbags error."""
+    text = ' '.join(str(err).split())
+    text = text if len(text) <= 240 else text[:237] + '...'
+    if 'end magic' in text:
+        text += ' (the .mcap file is truncated or its writer never closed it)'
+    elif 'malformed' in text or 'not a database' in text:
+        text += ' (the .db3 file is truncated or not an sqlite3 database)'
+    return text
 
 
 def _read_messages(bag_dir: Path, reader: Reader) -> dict:
@@ -70,7 +85,7 @@ def _read_messages(bag_dir: Path, reader: Reader) -> dict:
     except BagError:
         raise
     except Exception as err:
-        raise CorruptBagError(bag_dir, f'cannot read messages: {type(err).__name__}: {err}') from err
+        raise CorruptBagError(bag_dir, f'cannot read messages: {_describe(err)}') from err
     for topic in layout.REQUIRED_TOPICS:
         if not streams[topic]:
             raise MissingTopicError(bag_dir, f'has no {topic} messages'

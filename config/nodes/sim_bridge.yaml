@@ -1,0 +1,30 @@
+# sim_bridge_node parameters (mirrors sim_bridge.bridge_config.SimBridgeConfig field for field).
+# ros2 run rev_ros sim_bridge_node --ros-args --params-file config/nodes/sim_bridge.yaml
+# task / seed changed at run time (ros2 param set) take effect at the next /sim/reset.
+sim_bridge_node:
+  ros__parameters:
+    task: "pick_place"
+    seed: 0
+    physics_hz: 240.0
+    steps_per_tick: 2
+    max_catch_up_steps: 24
+    joint_state_hz: 200.0
+    camera_hz: 30.0
+    status_hz: 5.0
+    camera_width: 128
+    camera_height: 128
+    publish_depth: true
+    publish_clock: false
+    warn_throttle_s: 2.0
+    joint_ctrl_topic: "joint_ctrl_single"
+    joint_states_topic: "/joint_states"
+    joint_states_single_topic: "joint_states_single"
+    end_pose_topic: "end_pose"
+    color_topic: "/camera/color/image_raw"
+    depth_topic: "/camera/depth/image_raw"
+    camera_info_topic: "/camera/color/camera_info"
+    task_status_topic: "/sim/task_status"
+    clock_topic: "/clock"
+    reset_service: "/sim/reset"
+    base_frame: "base_link"
+    camera_frame: "camera_color_optical_frame"

@@ -1,0 +1,149 @@
+"""Training entry point: `train(demos, cfg, out_dir)`.
+
+AdamW (betas, eps, weight decay from `TrainConfig`), linear warm-up over `warmup_steps`
+then cosine decay to zero, global-norm gradient clipping, EMA of the weights for inference,
+loss lines appended to `<out_dir>/train_log.jsonl`, checkpoints every `checkpoint_every`
+steps and at the end (see `rev_core.checkpoint`). `resume=True` continues from the step,
+weights, EMA and optimiser state saved in out_dir.
+
+Learning rate: the paper uses 1e-4 for GPU runs of hundreds of epochs; for minutes-scale
+training on 2 CPU cores the default is 1e-3 (with 500 warm-up steps and gradient clipping),
+which reached a lower loss within the same wall time in our measurements.
+"""
+from __future__ import annotations
+
+import copy
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from rev_core import checkpoint as ck
+from rev_core.config import RevConfig
+from rev_core.dataset import Demonstration, TrainingSet
+from rev_core.model import LOSS_TOTAL, RevModel
+
+LOG_FILE = 'train_log.jsonl'
+
+
+def lr_factor(step: int, warmup: int, total: int) -> float:
+    """Multiplier of the peak lr: linear warm-up, then cosine to 0 at `total`."""
+    if step < warmup:
+        return (step + 1) / warmup
+    progress = min(1.0, (step - warmup) / max(1, total - warmup))
+    return 0.5 * (1.0 + math.cos(math.pi * progress))
+
+
+class Ema:
+    """Exponential moving average of a model's parameters and buffers.
+
+    decay_t = min(max_decay, (1 + t) / (10 + t)) so early averages follow the model.
+
+    Args:
+        model: the model being trained.
+        max_decay: upper bound of the decay.
+    """
+
+    def __init__(self, model: torch.nn.Module, max_decay: float):
+        self.model = copy.deepcopy(model).eval().requires_grad_(False)
+        self.max_decay, self.step = max_decay, 0
+
+    @torch.no_grad()
+    def update(self, model: torch.nn.Module) -> None:
+        d = min(self.max_decay, (1 + self.step) / (10 + self.step))
+        for e, p in zip(self.model.state_dict().values(), model.state_dict().values()):
+            if e.dtype.is_floating_point:
+                e.mul_(d).add_(p.detach(), alpha=1 - d)
+            else:
+                e.copy_(p)
+        self.step += 1
+
+
+def seed_everything(seed: int) -> np.random.Generator:
+    """Seed torch and return a numpy generator."""
+    torch.manual_seed(seed)
+    return np.random.default_rng(seed)
+
+
+def make_optimizer(model: torch.nn.Module, cfg: RevConfig) -> torch.optim.AdamW:
+    tc = cfg.train
+    return torch.optim.AdamW(model.parameters(), lr=tc.lr, betas=tuple(tc.betas), eps=tc.eps,
+                             weight_decay=tc.weight_decay)
+
+
+def _resume(out: Path, model, ema: Ema, optimizer) -> int:
+    ck.load_into(model, out / ck.MODEL_FILE)
+    ck.load_into(ema.model, out / ck.EMA_FILE)
+    state = ck.load_optimizer(out, optimizer)
+    ema.step = int(state.get('ema_step', state['step']))
+    return int(state['step'])
+
+
+def _save(out: Path, cfg, data: TrainingSet, model, ema: Ema, optimizer, step: int) -> None:
+    ck.save_checkpoint(out, cfg, data.normalizer, model, ema.model)
+    ck.save_optimizer(out, optimizer, {'step': step, 'ema_step': ema.step})
+
+
+def _log(out: Path, record: dict) -> None:
+    with open(out / LOG_FILE, 'a') as f:
+        f.write(json.dumps(record) + '\n')
+
+
+def train(demos: list[Demonstration], cfg: RevConfig, out_dir, resume: bool = False,
+          progress: bool = True, log_every: int | None = None) -> dict:
+    """Train a ReV model and write its checkpoint.
+
+    Args:
+        demos: training demonstrations.
+        cfg: configuration (cfg.train holds the optimisation settings).
+        out_dir: checkpoint directory (created).
+        resume: continue from the checkpoint in out_dir.
+        progress: show a tqdm bar.
+        log_every: overrides cfg.train.log_every.
+
+    Returns:
+        summary dict: steps, first/last logged losses, samples_per_s, wall_s, out_dir.
+    """
+    tc, out = cfg.train, Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(tc.num_threads)
+    rng = seed_everything(tc.seed)
+    normalizer = ck.load_normalizer(out) if resume else None
+    data = TrainingSet(demos, cfg, normalizer)
+    model = RevModel(cfg).train()
+    ema = Ema(model, tc.ema_decay)
+    optimizer = make_optimizer(model, cfg)
+    start = _resume(out, model, ema, optimizer) if resume else 0
+    if resume:
+        rng = seed_everything(tc.seed + start)
+    every = log_every or tc.log_every
+    history, t0 = [], time.perf_counter()
+    bar = tqdm(range(start, tc.steps), disable=not progress, desc='train', initial=start, total=tc.steps)
+    for step in bar:
+        for g in optimizer.param_groups:
+            g['lr'] = tc.lr * lr_factor(step, tc.warmup_steps, tc.steps)
+        losses = model.compute_loss(data.sample_batch(rng, tc.batch_size))
+        optimizer.zero_grad(set_to_none=True)
+        losses[LOSS_TOTAL].backward()
+        if tc.grad_clip > 0:
+            torch.nn.utils.clip_grad_norm_(model.parameters(), tc.grad_clip)
+        optimizer.step()
+        ema.update(model)
+        if step % every == 0 or step == tc.steps - 1:
+            record = {'step': step, 'lr': optimizer.param_groups[0]['lr'],
+                      **{k: float(v) for k, v in losses.items()}}
+            history.append(record)
+            _log(out, record)
+            bar.set_postfix(loss=f'{record[LOSS_TOTAL]:.4f}')
+        if (step + 1) % tc.checkpoint_every == 0 and step + 1 < tc.steps:
+            _save(out, cfg, data, model, ema, optimizer, step + 1)
+    _save(out, cfg, data, model, ema, optimizer, tc.steps)
+    wall = time.perf_counter() - t0
+    done = tc.steps - start
+    return {'steps': tc.steps, 'trained_steps': done, 'first': history[0] if history else None,
+            'last': history[-1] if history else None, 'wall_s': wall,
+            'samples_per_s': done * tc.batch_size / wall if wall > 0 else 0.0, 'out_dir': str(out)}

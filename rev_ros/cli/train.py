@@ -1,0 +1,112 @@
+"""`rev train`: train a ReV checkpoint from demonstration bags.
+
+Reads every bag under --bags (unreadable ones are skipped with a warning naming each), converts
+them to rev_core Demonstrations, takes N1/N2/dt from config/tasks/<task>.yaml, trains with
+rev_core (safetensors + JSON config + normaliser in --out) and writes train_info.json and
+TRAINING.md next to the checkpoint.
+"""
+import dataclasses
+import json
+import shlex
+import sys
+import time
+from pathlib import Path
+
+INFO_FILE = 'train_info.json'
+REPORT_FILE = 'TRAINING.md'
+
+
+def add_parser(sub):
+    """Register `rev train`."""
+    p = sub.add_parser('train', help='train a ReV checkpoint from demonstration bags', description=__doc__)
+    p.add_argument('--task', required=True, help='task name; N1/N2/dt come from config/tasks/<task>.yaml')
+    p.add_argument('--bags', required=True, help='folder of episode bags')
+    p.add_argument('--out', required=True, help='checkpoint directory')
+    p.add_argument('--config', default=None, help='model YAML (default config/models/rev.yaml)')
+    p.add_argument('--config-overrides', default=None, help='smaller YAML deep-merged over --config')
+    p.add_argument('--steps', type=int, default=None, help='optimiser steps (overrides the YAML)')
+    p.add_argument('--resume', action='store_true', help='continue the run in --out')
+    p.add_argument('--seed', type=int, default=None, help='training seed (overrides the YAML)')
+    p.add_argument('--include-failed', action='store_true', help='also train on failed episodes')
+    p.set_defaults(func=run)
+
+
+def build_config(args, task):
+    """RevConfig from the YAML (or the checkpoint when resuming), the task lengths and overrides."""
+    from rev_core import checkpoint as ck
+    from rev_core.config import RevConfig, TrajectoryConfig
+    from rev_ros.paths import config_path
+    if args.resume:
+        cfg = ck.load_config(args.out)
+    else:
+        path = Path(args.config) if args.config else config_path('models', 'rev.yaml')
+        cfg = RevConfig.from_yaml(path, args.config_overrides) if path.is_file() else RevConfig()
+        if not path.is_file():
+            print(f'note: {path} not found; using the RevConfig defaults')
+    cfg.trajectory = TrajectoryConfig(n1=task.N1, n2=task.N2, dt=task.dt)
+    if cfg.trajectory.n != task.N:
+        raise ValueError(f'task {task.name}: N={task.N} but (N1-1)*(N2-1)+1 = {cfg.trajectory.n}')
+    changes = {k: v for k, v in (('steps', args.steps), ('seed', args.seed)) if v is not None}
+    cfg.train = dataclasses.replace(cfg.train, **changes)
+    return cfg
+
+
+def _command() -> str:
+    return 'rev ' + shlex.join(sys.argv[1:]) if Path(sys.argv[0]).name == 'rev' else shlex.join(sys.argv)
+
+
+def write_report(out: Path, info: dict) -> None:
+    """train_info.json (runs appended on resume) and a human-readable TRAINING.md."""
+    path = out / INFO_FILE
+    runs = json.loads(path.read_text()).get('runs', []) if path.is_file() else []
+    runs.append(info)
+    path.write_text(json.dumps({'runs': runs}, indent=2))
+    lines = ['# Training record', '']
+    for i, run_info in enumerate(runs, 1):
+        s = run_info['summary']
+        lines += [f'## Run {i}{" (resumed)" if run_info["resume"] else ""}', '',
+                  f'- command: `{run_info["command"]}`', f'- task: {run_info["task"]} '
+                  f'(N={run_info["N"]}, N1={run_info["N1"]}, N2={run_info["N2"]})',
+                  f'- seed: {run_info["seed"]}', f'- demonstrations: {run_info["num_demos"]} '
+                  f'from {run_info["bags_dir"]} ({len(run_info["skipped"])} bag(s) skipped)',
+                  f'- steps: {s["steps"]} ({s["trained_steps"]} in this run), batch {run_info["batch_size"]}',
+                  f'- loss: first {_loss(s["first"])}, last {_loss(s["last"])}',
+                  f'- wall time: {run_info["wall_s"]:.1f} s ({s["samples_per_s"]:.0f} samples/s)', '']
+        lines += [f'  - skipped {bag}: {why}' for bag, why in run_info['skipped'].items()]
+    (out / REPORT_FILE).write_text('\n'.join(lines) + '\n')
+
+
+def _loss(record) -> str:
+    return 'n/a' if not record else f'{record.get("total", next(iter(record.values()))):.4f} (step {record["step"]})'
+
+
+def run(args) -> int:
+    """Entry of `rev train`; 0 on success, 2 for unusable input."""
+    from rev_core.train import train
+    from rev_ros.demonstrations import demonstrations_from_bags
+    from sim_bridge.tasks import load_task
+    out = Path(args.out)
+    if not args.resume and (out / 'train_state.json').exists():
+        print(f'rev train: {out} already holds a checkpoint; pass --resume or choose another --out')
+        return 2
+    try:
+        task = load_task(args.task)
+        cfg = build_config(args, task)
+        demos, used, skipped = demonstrations_from_bags(args.bags, args.task, args.include_failed)
+    except (FileNotFoundError, ValueError) as err:
+        print(f'rev train: {err}')
+        return 2
+    if not demos:
+        print(f'rev train: no usable demonstrations under {args.bags}')
+        return 2
+    print(f'training {args.task} on {len(demos)} demonstration(s), {cfg.train.steps} steps, seed {cfg.train.seed}')
+    t0 = time.perf_counter()
+    summary = train(demos, cfg, out, resume=args.resume, progress=True)
+    wall = time.perf_counter() - t0
+    write_report(out, {
+        'command': _command(), 'task': args.task, 'N': task.N, 'N1': task.N1, 'N2': task.N2,
+        'seed': cfg.train.seed, 'batch_size': cfg.train.batch_size, 'resume': bool(args.resume),
+        'bags_dir': str(args.bags), 'num_demos': len(demos), 'bags': used, 'skipped': skipped,
+        'wall_s': wall, 'finished_utc': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()), 'summary': summary})
+    print(f'checkpoint in {out} (first loss {_loss(summary["first"])}, last {_loss(summary["last"])}, {wall:.1f} s)')
+    return 0

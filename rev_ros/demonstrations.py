@@ -1,0 +1,156 @@
+"""Recorded episodes (bags) -> rev_core Demonstrations.
+
+Time base: every stream is shifted so that t = 0 is the first joint sample. tcp poses come from
+forward kinematics of the measured joints; the binary gripper (1 = closed) from the commanded
+opening on joint_ctrl_single (held from the latest command at or before each joint sample),
+falling back to the measured opening when the episode holds no commands.
+"""
+import numpy as np
+
+from rev_core.dataset import Demonstration
+from rev_ros import robot
+from rev_ros.episode_log import EpisodeLog
+
+CLOSED_FRACTION = 0.5  # closed when the opening is below this fraction of the full 0.08 m
+
+
+def continuous_quaternions(quat_xyzw: np.ndarray) -> np.ndarray:
+    """(T, 4) quaternions flipped so consecutive ones lie on one hemisphere (first has qw >= 0).
+
+    Args:
+        quat_xyzw: (T, 4) unit quaternions.
+
+    Returns:
+        (T, 4) same rotations, q[t] . q[t-1] >= 0 for every t.
+    """
+    q = np.array(quat_xyzw, np.float64, copy=True)
+    if len(q) and q[0, 3] < 0:
+        q[0] = -q[0]
+    for t in range(1, len(q)):
+        if np.dot(q[t], q[t - 1]) < 0:
+            q[t] = -q[t]
+    return q
+
+
+def tcp_poses(kin, q: np.ndarray) -> np.ndarray:
+    """(T, 7) tcp poses x y z qx qy qz qw in base_link from (T, 6) joints (rad), hemisphere-continuous."""
+    poses = np.stack([kin.fk(qi).as_vector() for qi in q]) if len(q) else np.zeros((0, 7))
+    poses[:, 3:] = continuous_quaternions(poses[:, 3:])
+    return poses
+
+
+def held_values(sample_times: np.ndarray, value_times: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Zero-order hold: the latest value at or before each sample time (the first value before it).
+
+    Args:
+        sample_times: (T,) s.
+        value_times: (C,) s, sorted.
+        values: (C,) values.
+
+    Returns:
+        (T,) held values.
+    """
+    idx = np.searchsorted(value_times, sample_times, side='right') - 1
+    return np.asarray(values)[np.clip(idx, 0, len(values) - 1)]
+
+
+def binary_gripper(log: EpisodeLog, closed_fraction: float = CLOSED_FRACTION) -> np.ndarray:
+    """(T,) 1.0 where the gripper is commanded closed at each joint sample, else 0.0."""
+    threshold = closed_fraction * robot.GRIPPER_MAX_M
+    if len(log.cmd_times):
+        opening = held_values(log.joint_times, log.cmd_times, log.cmd[:, 6])
+    else:
+        opening = log.gripper
+    return (np.asarray(opening) < threshold).astype(np.float64)
+
+
+def demonstration_from_episode(log: EpisodeLog, kin, closed_fraction: float = CLOSED_FRACTION) -> Demonstration:
+    """One rev_core Demonstration from a recorded episode.
+
+    Args:
+        log: the episode (at least 2 joint samples and one frame within the joint time span).
+        kin: a `PiperKinematics` (anything with fk(q6) -> Pose).
+        closed_fraction: gripper closed below this fraction of the 0.08 m full opening.
+
+    Returns:
+        Demonstration with times (T,) s from 0, tcp (T, 7), gripper (T,) binary, image_times
+        (K,) s on the same base and images (K, H, W, 3) uint8 (frames outside the joint span dropped).
+
+    Raises:
+        ValueError: too few joint samples, non-increasing times, or no frame within the span.
+    """
+    jt = np.asarray(log.joint_times, np.float64)
+    if len(jt) < 2:
+        raise ValueError(f'an episode needs >= 2 joint samples, got {len(jt)}')
+    keep = np.concatenate([[True], np.diff(jt) > 0])  # drop repeated stamps
+    if not np.all(np.diff(jt[keep]) > 0):
+        raise ValueError('joint sample times must increase')
+    t0, t1 = jt[0], jt[keep][-1]
+    it = np.asarray(log.image_times, np.float64)
+    in_span = (it >= t0) & (it <= t1)
+    if not np.any(in_span):
+        raise ValueError(f'no camera frame between the first and last joint sample ({t0:.3f}..{t1:.3f} s)')
+    gripper = binary_gripper(log, closed_fraction)[keep]
+    return Demonstration(times=jt[keep] - t0, tcp=tcp_poses(kin, np.asarray(log.q)[keep]), gripper=gripper,
+                         image_times=it[in_span] - t0, images=np.asarray(log.rgb)[in_span])
+
+
+def demonstrations_from_episodes(logs, kin=None) -> list:
+    """Demonstrations of several episodes (one PiperKinematics shared when `kin` is None)."""
+    if kin is None:
+        from rev_ros.kinematics import PiperKinematics
+        kin = PiperKinematics()
+    return [demonstration_from_episode(log, kin) for log in logs]
+
+
+def _base_task(name: str) -> str:
+    return name[:-len('-via')] if name.endswith('-via') else name
+
+
+def _skip_reason(log: EpisodeLog, task: str | None, include_failed: bool) -> str | None:
+    """Why an episode should not train `task` (None = use it)."""
+    recorded = log.metadata.get('task') or ''
+    if task and recorded and _base_task(recorded) != _base_task(task):
+        return f'recorded for task {recorded!r}, not {task!r}'
+    if not include_failed and log.metadata.get('success') is False:
+        return 'the episode failed (metadata success = false)'
+    return None
+
+
+def demonstrations_from_bags(directory, task: str | None = None, include_failed: bool = False,
+                             warn=print, kin=None) -> tuple:
+    """Load every bag under `directory` and convert the usable ones.
+
+    Unreadable bags, episodes of another task, failed episodes (unless include_failed) and
+    episodes too short to convert are skipped with a warning naming the bag.
+
+    Args:
+        directory: folder of bag directories.
+        task: task being trained (episodes recorded for another task are skipped); None = any.
+        include_failed: keep episodes whose metadata says success = false.
+        warn: callable receiving one warning line per skipped bag.
+        kin: PiperKinematics to share (built when None).
+
+    Returns:
+        (demos: list[Demonstration], used: list[str] bag paths, skipped: dict bag path -> reason).
+    """
+    from rev_ros.bags import BagError, find_bags, read_episode
+    if kin is None:
+        from rev_ros.kinematics import PiperKinematics
+        kin = PiperKinematics()
+    demos, used, skipped = [], [], {}
+    for bag in find_bags(directory):
+        try:
+            log = read_episode(bag)
+            reason = _skip_reason(log, task, include_failed)
+            if reason is None:
+                demos.append(demonstration_from_episode(log, kin))
+                used.append(str(bag))
+        except BagError as err:
+            reason = err.reason
+        except ValueError as err:
+            reason = f'cannot convert: {err}'
+        if reason is not None:
+            skipped[str(bag)] = reason
+            warn(f'warning: skipping bag {bag}: {reason}')
+    return demos, used, skipped

@@ -1,0 +1,68 @@
+"""Parameters of sim_bridge_node (mirrored 1:1 by config/nodes/sim_bridge.yaml; no rclpy here)."""
+from dataclasses import dataclass
+
+
+@dataclass
+class SimBridgeConfig:
+    """ROS-facing settings of the simulation bridge.
+
+    Args:
+        task: task loaded at the next reset (config/tasks/<task>.yaml, '-via' allowed).
+        seed: layout seed used at the next reset.
+        physics_hz: physics rate, Hz (simulated time advances in real time).
+        steps_per_tick: physics steps per timer tick (timer at physics_hz / steps_per_tick).
+        max_catch_up_steps: most physics steps one tick may run to catch up with wall time.
+        joint_state_hz: rate of /joint_states, joint_states_single and end_pose, Hz.
+        camera_hz: rate of the colour / depth images and camera_info, Hz.
+        status_hz: rate of /sim/task_status, Hz.
+        camera_width: image width, px.
+        camera_height: image height, px.
+        publish_depth: publish the depth image.
+        publish_clock: publish simulated time on /clock and stamp messages with it.
+        warn_throttle_s: minimum seconds between repeated warnings.
+        joint_ctrl_topic: command input (vendor joint_ctrl_single).
+        joint_states_topic: arm + gripper state output.
+        joint_states_single_topic: vendor-style state output (joint0..joint6).
+        end_pose_topic: tcp pose output (geometry_msgs/Pose).
+        color_topic: colour image output (rgb8).
+        depth_topic: depth image output (32FC1, m).
+        camera_info_topic: intrinsics output.
+        task_status_topic: diagnostic status output.
+        clock_topic: simulated clock output.
+        reset_service: std_srvs/Trigger reset service.
+        base_frame: frame of joint states and poses.
+        camera_frame: optical frame of the images.
+    """
+
+    task: str = 'pick_place'
+    seed: int = 0
+    physics_hz: float = 240.0
+    steps_per_tick: int = 2
+    max_catch_up_steps: int = 24
+    joint_state_hz: float = 200.0
+    camera_hz: float = 30.0
+    status_hz: float = 5.0
+    camera_width: int = 128
+    camera_height: int = 128
+    publish_depth: bool = True
+    publish_clock: bool = False
+    warn_throttle_s: float = 2.0
+    joint_ctrl_topic: str = 'joint_ctrl_single'
+    joint_states_topic: str = '/joint_states'
+    joint_states_single_topic: str = 'joint_states_single'
+    end_pose_topic: str = 'end_pose'
+    color_topic: str = '/camera/color/image_raw'
+    depth_topic: str = '/camera/depth/image_raw'
+    camera_info_topic: str = '/camera/color/camera_info'
+    task_status_topic: str = '/sim/task_status'
+    clock_topic: str = '/clock'
+    reset_service: str = '/sim/reset'
+    base_frame: str = 'base_link'
+    camera_frame: str = 'camera_color_optical_frame'
+
+    def __post_init__(self):
+        for name in ('physics_hz', 'joint_state_hz', 'camera_hz', 'status_hz'):
+            if getattr(self, name) <= 0:
+                raise ValueError(f'{name} must be positive')
+        if self.steps_per_tick < 1 or self.max_catch_up_steps < self.steps_per_tick:
+            raise ValueError('need 1 <= steps_per_tick <= max_catch_up_steps')

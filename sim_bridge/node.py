@@ -1,0 +1,215 @@
+"""sim_bridge_node: the PyBullet PiPER on the vendor driver's topics (stands in for piper_ctrl_single_node).
+
+Subscribes  joint_ctrl_single (sensor_msgs/JointState: joint1..joint6 rad + gripper opening m)
+Publishes   /joint_states (joint1..joint6 + 'gripper'), joint_states_single (joint0..joint6),
+            end_pose (geometry_msgs/Pose), /camera/color/image_raw (rgb8), /camera/depth/image_raw
+            (32FC1 m), /camera/color/camera_info, /sim/task_status, /clock (publish_clock)
+Serves      /sim/reset (std_srvs/Trigger): rebuild the world for the current `task` / `seed`
+            parameters (changes made with `ros2 param set` take effect here).
+Physics runs in real time: each tick runs the steps that wall time asks for (bounded catch-up).
+"""
+import dataclasses
+import sys
+import time
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import Pose
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_srvs.srv import Trigger
+
+from rev_msgs_py import qos
+from rev_msgs_py.camera_info import intrinsics_to_camera_info
+from rev_msgs_py.image import numpy_to_image
+from rev_msgs_py.joint_state import build_joint_state
+from rev_msgs_py.status import make_status
+from rev_msgs_py.time import seconds_to_stamp
+from sim_bridge.bridge_config import SimBridgeConfig
+from sim_bridge.command import ARM_NAMES, CommandError, check_command
+from sim_bridge.sim_config import load_sim_config
+from sim_bridge.tasks import load_task
+from sim_bridge.world import SimWorld
+
+NODE_NAME = 'sim_bridge_node'
+STATE_NAMES = ARM_NAMES + ('gripper',)
+DRIVER_NAMES = ('joint0', 'joint1', 'joint2', 'joint3', 'joint4', 'joint5', 'joint6')
+
+
+def declare_config(node: Node, config):
+    """Declare one parameter per dataclass field; return the config with the values in force."""
+    values = {f.name: node.declare_parameter(f.name, getattr(config, f.name)).value
+              for f in dataclasses.fields(config)}
+    return dataclasses.replace(config, **values)
+
+
+class SimBridgeNode(Node):
+    """The simulated arm, camera and task behind ROS topics (see module docstring)."""
+
+    def __init__(self):
+        super().__init__(NODE_NAME)
+        self.cfg = declare_config(self, SimBridgeConfig())
+        sim = load_sim_config()
+        camera = dataclasses.replace(sim.camera, width=self.cfg.camera_width, height=self.cfg.camera_height,
+                                     frame_id=self.cfg.camera_frame)
+        self.sim = dataclasses.replace(sim, physics_hz=self.cfg.physics_hz, camera=camera)
+        self.world = SimWorld(load_task(self.cfg.task), sim=self.sim)
+        self._last_warn = {}
+        self._make_interfaces()
+        self.add_on_set_parameters_callback(self._on_parameters)
+        self._reset_world(self.cfg.task, self.cfg.seed)
+        self.get_logger().info(f'sim bridge ready: task {self.cfg.task}, seed {self.cfg.seed}')
+
+    def _make_interfaces(self) -> None:
+        c = self.cfg
+        self.pub_joints = self.create_publisher(JointState, c.joint_states_topic, qos.STATE)
+        self.pub_single = self.create_publisher(JointState, c.joint_states_single_topic, qos.STATE)
+        self.pub_pose = self.create_publisher(Pose, c.end_pose_topic, qos.STATE)
+        self.pub_color = self.create_publisher(Image, c.color_topic, qos.SENSOR_DATA)
+        self.pub_depth = self.create_publisher(Image, c.depth_topic, qos.SENSOR_DATA)
+        self.pub_info = self.create_publisher(CameraInfo, c.camera_info_topic, qos.SENSOR_DATA)
+        self.pub_status = self.create_publisher(DiagnosticStatus, c.task_status_topic, qos.LATCHED)
+        self.pub_clock = self.create_publisher(Clock, c.clock_topic, 10) if c.publish_clock else None
+        self.create_subscription(JointState, c.joint_ctrl_topic, self._on_command, qos.COMMANDS)
+        self.create_service(Trigger, c.reset_service, self._on_reset)
+        self.create_timer(c.steps_per_tick / c.physics_hz, self._on_physics)
+        self.create_timer(1.0 / c.joint_state_hz, self._publish_state)
+        self.create_timer(1.0 / c.camera_hz, self._publish_camera)
+        self.create_timer(1.0 / c.status_hz, self._publish_status)
+
+    # ---- world --------------------------------------------------------------------------------
+    def _reset_world(self, task_name: str, seed: int) -> None:
+        if task_name != self.world.task.name:
+            self.world.task = load_task(task_name)
+        self.world.reset(int(seed))
+        self.seed = int(seed)
+        self.success_so_far = False
+        self._wall_start = time.monotonic()
+
+    def _on_physics(self) -> None:
+        due = int((time.monotonic() - self._wall_start) * self.cfg.physics_hz) - self.world.steps
+        n = min(max(due, 0), self.cfg.max_catch_up_steps)
+        if n:
+            self.world.step(n)
+            if due > self.cfg.max_catch_up_steps:  # fell behind: drop the backlog, keep real time
+                self._wall_start = time.monotonic() - self.world.steps / self.cfg.physics_hz
+        if self.pub_clock is not None:
+            self.pub_clock.publish(Clock(clock=seconds_to_stamp(self.world.time_s)))
+
+    def _stamp(self):
+        return seconds_to_stamp(self.world.time_s) if self.cfg.publish_clock else self.get_clock().now().to_msg()
+
+    # ---- callbacks ----------------------------------------------------------------------------
+    def _warn(self, key: str, text: str) -> None:
+        now = time.monotonic()
+        if now - self._last_warn.get(key, -np.inf) >= self.cfg.warn_throttle_s:
+            self._last_warn[key] = now
+            self.get_logger().warning(text)
+
+    def _on_command(self, msg: JointState) -> None:
+        try:
+            cmd = check_command(msg.position, self.world.lower, self.world.upper, msg.name)
+        except CommandError as err:
+            self._warn('rejected', f'rejected joint command: {err}')
+            return
+        if cmd.clamped:
+            self._warn('clamped', cmd.message)
+        self.world.apply_command(cmd.q7)
+
+    def _on_reset(self, request, response):
+        task = self.get_parameter('task').value
+        seed = self.get_parameter('seed').value
+        try:
+            self._reset_world(task, seed)
+        except (OSError, ValueError) as err:
+            response.success, response.message = False, f'reset failed: {err}'
+            return response
+        response.success, response.message = True, f'reset to task {task}, seed {seed}'
+        self._publish_status()
+        return response
+
+    def _on_parameters(self, params) -> SetParametersResult:
+        for p in params:
+            if p.name == 'task':
+                try:
+                    load_task(str(p.value))
+                except (OSError, ValueError) as err:
+                    return SetParametersResult(successful=False, reason=f'unknown task {p.value!r}: {err}')
+        return SetParametersResult(successful=True)
+
+    # ---- publishers ---------------------------------------------------------------------------
+    def _publish_state(self) -> None:
+        st, stamp = self.world.state(), self._stamp()
+        positions = np.append(st.q6, st.gripper_m)
+        velocities = np.append(st.qd6, self.world.gripper_velocity())
+        self.pub_joints.publish(build_joint_state(STATE_NAMES, positions, velocities, stamp))
+        self.pub_single.publish(build_joint_state(DRIVER_NAMES, positions, velocities, stamp))
+        pose = Pose()
+        pose.position.x, pose.position.y, pose.position.z = (float(v) for v in st.tcp_pose7[:3])
+        o = pose.orientation
+        o.x, o.y, o.z, o.w = (float(v) for v in st.tcp_pose7[3:])
+        self.pub_pose.publish(pose)
+
+    def _publish_camera(self) -> None:
+        rgb, depth = self.world.render()
+        stamp, frame, cam = self._stamp(), self.cfg.camera_frame, self.world.camera
+        self.pub_color.publish(numpy_to_image(rgb, 'rgb8', frame, stamp))
+        if self.cfg.publish_depth:
+            self.pub_depth.publish(numpy_to_image(depth, '32FC1', frame, stamp))
+        self.pub_info.publish(intrinsics_to_camera_info(cam.k, cam.width, cam.height, frame, stamp))
+
+    def _publish_status(self) -> None:
+        ok = self.world.task_success()
+        self.success_so_far = self.success_so_far or ok
+        st = self.world.state()
+        values = {'task': self.world.task.name, 'seed': self.seed, 'success': ok,
+                  'success_so_far': self.success_so_far, 'time_s': st.time_s,
+                  'tcp_pose': ' '.join(f'{v:.4f}' for v in st.tcp_pose7),
+                  'object_position': ' '.join(f'{v:.4f}' for v in self.world.object_position())}
+        text = 'task succeeded' if ok else 'task running'
+        self.pub_status.publish(make_status(NODE_NAME, 'ok', text, values))
+
+
+def print_usage(config) -> None:
+    """--help text: usage, what the node does, parameters with defaults."""
+    print(f'usage: ros2 run rev_ros {NODE_NAME} [--ros-args -p name:=value | --params-file FILE | -r from:=to]')
+    print()
+    print(__doc__.strip())
+    print()
+    print('parameters (name: default):')
+    for f in dataclasses.fields(config):
+        print(f'  {f.name}: {getattr(config, f.name)!r}')
+
+
+def _wants_help(argv) -> bool:
+    args = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
+    return '--help' in args or '-h' in args
+
+
+def main(args=None) -> int:
+    """Entry point of sim_bridge_node."""
+    argv = sys.argv[1:] if args is None else list(args)
+    if _wants_help(argv):
+        print_usage(SimBridgeConfig())
+        return 0
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimBridgeNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.world.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

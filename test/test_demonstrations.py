@@ -1,0 +1,82 @@
+"""demonstration_from_episode: FK consistency, gripper binarisation, time alignment, hemispheres."""
+import numpy as np
+import pytest
+from helpers.synthetic_episode import synthetic_log
+
+from rev_ros.bags import read_episode, write_episode
+from rev_ros.demonstrations import continuous_quaternions, demonstration_from_episode, held_values
+from rev_ros.kinematics import PiperKinematics
+
+
+@pytest.fixture(scope='module')
+def kin():
+    return PiperKinematics()
+
+
+def test_tcp_is_fk_of_recorded_joints(kin):
+    log = synthetic_log()
+    demo = demonstration_from_episode(log, kin)
+    for t in (0, 17, len(log.q) - 1):
+        pose = kin.fk(log.q[t])
+        np.testing.assert_allclose(demo.tcp[t, :3], pose.position, atol=1e-12)
+        quat = pose.quaternion_xyzw
+        assert abs(abs(np.dot(demo.tcp[t, 3:], quat)) - 1.0) < 1e-9  # same rotation (up to sign)
+    assert np.all(np.sum(demo.tcp[1:, 3:] * demo.tcp[:-1, 3:], axis=1) >= 0)
+
+
+def test_time_base_starts_at_first_joint_sample(kin):
+    log = synthetic_log(t0=5.0)
+    log.image_times = np.concatenate([[4.9], log.image_times])  # a frame before the first joint sample
+    log.rgb = np.concatenate([log.rgb[:1], log.rgb])
+    demo = demonstration_from_episode(log, kin)
+    assert demo.times[0] == 0.0
+    np.testing.assert_allclose(demo.times, log.joint_times - 5.0)
+    np.testing.assert_allclose(demo.image_times, log.image_times[1:][log.image_times[1:] <= log.joint_times[-1]] - 5.0)
+    assert demo.image_times[0] >= 0
+    np.testing.assert_array_equal(demo.images[0], log.rgb[1])
+
+
+def test_gripper_from_commands_with_hold(kin):
+    log = synthetic_log(steps=40)
+    # commands: open for the first half, closed after (commands lag samples by 5 ms)
+    demo = demonstration_from_episode(log, kin)
+    expected = (held_values(log.joint_times, log.cmd_times, log.cmd[:, 6]) < 0.04).astype(float)
+    np.testing.assert_array_equal(demo.gripper, expected)
+    first_closed_cmd = log.cmd_times[np.argmax(log.cmd[:, 6] < 0.04)]
+    assert np.all(demo.gripper[log.joint_times < first_closed_cmd] == 0)
+    assert np.all(demo.gripper[log.joint_times >= first_closed_cmd] == 1)
+    # 0.039 m commanded -> closed, 0.041 -> open
+    log.cmd[:, 6] = np.where(np.arange(40) % 2, 0.039, 0.041)
+    log.cmd_times = log.joint_times.copy()
+    np.testing.assert_array_equal(demonstration_from_episode(log, kin).gripper, np.arange(40) % 2)
+
+
+def test_gripper_falls_back_to_measured_opening(kin):
+    log = synthetic_log(steps=40)
+    log.cmd_times, log.cmd = np.zeros(0), np.zeros((0, 7))
+    demo = demonstration_from_episode(log, kin)
+    np.testing.assert_array_equal(demo.gripper, (log.gripper < 0.04).astype(float))
+    assert 0 < demo.gripper.sum() < 40
+
+
+def test_quaternions_stay_on_one_hemisphere():
+    quats = np.array([[0, 0, 0.1, 0.995], [0, 0, -0.1, -0.995], [0, 0, 0.2, 0.98]])
+    out = continuous_quaternions(quats)
+    np.testing.assert_allclose(out[1], -quats[1])
+    assert np.all(np.sum(out[1:] * out[:-1], axis=1) > 0)
+
+
+def test_from_bag_equals_from_log(tmp_path, kin):
+    log = synthetic_log()
+    back = read_episode(write_episode(tmp_path / 'ep', log, 'sqlite3'))
+    a, b = demonstration_from_episode(log, kin), demonstration_from_episode(back, kin)
+    np.testing.assert_allclose(a.tcp, b.tcp, atol=1e-12)
+    np.testing.assert_array_equal(a.gripper, b.gripper)
+    np.testing.assert_array_equal(a.images, b.images)
+
+
+def test_too_short_episode_is_rejected(kin):
+    log = synthetic_log()
+    log.image_times = log.image_times + 100.0
+    with pytest.raises(ValueError, match='no camera frame'):
+        demonstration_from_episode(log, kin)

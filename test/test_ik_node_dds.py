@@ -1,0 +1,198 @@
+"""ik_node over real DDS, with the test process as a perfect-tracking robot (commands loop back).
+
+The test publishes /joint_states from the commands it receives on joint_ctrl_single, streams a
+10 cm square of tcp targets at 30 Hz, then stops the stream and checks the stale-target stop.
+Topics are namespaced per test run so parallel runs do not mix.
+"""
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from rev_msgs_py import qos, topics
+from rev_msgs_py.geometry import pose_to_pose_stamped
+from rev_msgs_py.joint_state import build_joint_state, joint_positions
+from rev_msgs_py.status import status_values
+from rev_ros import robot
+from rev_ros.kinematics import PiperKinematics
+from rev_ros.nodes.ik_node import COMMAND_NAMES
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+TARGET_HZ = 30.0
+SQUARE_SIDE_M = 0.10
+SQUARE_CENTRE = np.array([0.25, 0.0, 0.2])
+SQUARE_PERIOD_S = 6.0  # one lap: 0.4 m in 6 s = 6.7 cm/s
+SETTLE_S = 1.5
+STARTUP_TIMEOUT_S = 30.0
+STATE_NAMES = list(robot.ARM_JOINTS) + [robot.GRIPPER_JOINT]
+
+
+def square_corners():
+    h = SQUARE_SIDE_M / 2
+    offsets = np.array([[-h, -h, 0], [h, -h, 0], [h, h, 0], [-h, h, 0]])
+    return SQUARE_CENTRE + offsets
+
+
+def square_point(t: float) -> np.ndarray:
+    """Point (3,) m on the square path at time t s (constant speed, starts at corner 0)."""
+    corners = square_corners()
+    s = (t / SQUARE_PERIOD_S % 1.0) * 4.0
+    k = int(s)
+    return corners[k] + (s - k) * (corners[(k + 1) % 4] - corners[k])
+
+
+def distance_to_square(p) -> float:
+    """Distance (m) of a point (3,) to the square's four edges."""
+    corners = square_corners()
+    best = np.inf
+    for a, b in zip(corners, np.roll(corners, -1, axis=0)):
+        u = np.clip(np.dot(p - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
+        best = min(best, float(np.linalg.norm(a + u * (b - a) - p)))
+    return best
+
+
+class LoopbackRobot:
+    """Test-side node: feeds /joint_states from the received commands and streams targets."""
+
+    def __init__(self, ns: str):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = Node('ik_loopback_robot', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.states = self.node.create_publisher(JointState, ns + topics.JOINT_STATES, qos.STATE)
+        self.targets = self.node.create_publisher(PoseStamped, ns + topics.TARGET_POSE, qos.COMMANDS)
+        self.gripper = self.node.create_publisher(Float64, ns + topics.GRIPPER_CMD, qos.COMMANDS)
+        self.node.create_subscription(JointState, ns + '/' + topics.JOINT_CTRL_SINGLE,
+                                      self.on_command, qos.COMMANDS)
+        self.node.create_subscription(DiagnosticStatus, ns + topics.IK_STATUS, self.on_status,
+                                      qos.LATCHED)
+        self.q = robot.HOME_Q.copy()
+        self.commands = []  # (receive time s, positions (7,))
+        self.statuses = []  # (receive time s, status code)
+
+    def on_command(self, msg: JointState) -> None:
+        assert list(msg.name) == COMMAND_NAMES and len(msg.position) == 7
+        self.q = joint_positions(msg, robot.ARM_JOINTS)
+        self.commands.append((time.monotonic(), np.asarray(msg.position)))
+        self.publish_state(msg.position[6])
+
+    def on_status(self, msg: DiagnosticStatus) -> None:
+        self.statuses.append((time.monotonic(), status_values(msg)['status']))
+
+    def publish_state(self, gripper: float = 0.0) -> None:
+        self.states.publish(build_joint_state(STATE_NAMES, np.append(self.q, gripper)))
+
+    def spin_for(self, seconds: float, every=None, period: float = 1.0 / TARGET_HZ) -> None:
+        """Spin for `seconds`, calling every(t) each `period` s (t from the start of the call)."""
+        start = time.monotonic()
+        next_call = start
+        while (now := time.monotonic()) < start + seconds:
+            if every is not None and now >= next_call:
+                every(now - start)
+                next_call += period
+            self.executor.spin_once(timeout_sec=0.002)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def system():
+    ns = f'/ik_test_{os.getpid()}'
+    remaps = [f'-p target_topic:={ns}{topics.TARGET_POSE}', f'-p gripper_topic:={ns}{topics.GRIPPER_CMD}',
+              f'-p joint_states_topic:={ns}{topics.JOINT_STATES}',
+              f'-p command_topic:={ns}/{topics.JOINT_CTRL_SINGLE}', f'-p status_topic:={ns}{topics.IK_STATUS}']
+    args = ' '.join(remaps).split()
+    proc = subprocess.Popen([sys.executable, '-m', 'rev_ros.nodes.ik_node', '--ros-args', *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    robot_side = LoopbackRobot(ns)
+    try:
+        yield robot_side, proc
+    finally:
+        robot_side.close()
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def _wait_for_commands(robot_side, proc):
+    deadline = time.monotonic() + STARTUP_TIMEOUT_S
+    robot_side.spin_for(0.5)
+    assert not robot_side.commands, 'ik_node must publish nothing before the first joint state'
+    while not robot_side.commands:
+        assert proc.poll() is None, proc.stdout.read().decode(errors='replace')
+        assert time.monotonic() < deadline, 'ik_node never published a command'
+        robot_side.publish_state()
+        robot_side.spin_for(0.05)
+
+
+def test_square_tracking_and_stale_stop(system):
+    robot_side, proc = system
+    kin = PiperKinematics()
+    quat = kin.fk(robot.HOME_Q).quaternion_xyzw
+    _wait_for_commands(robot_side, proc)
+
+    def send(t):
+        robot_side.targets.publish(pose_to_pose_stamped(square_point(t), quat))
+
+    robot_side.gripper.publish(Float64(data=0.05))
+    robot_side.spin_for(SETTLE_S, every=lambda t: send(0.0))  # approach the first corner
+    lap_start = time.monotonic()
+    robot_side.spin_for(SQUARE_PERIOD_S, every=send)
+    stop_time = time.monotonic()
+    robot_side.spin_for(2.0)
+
+    times = np.array([t for t, _ in robot_side.commands])
+    q7 = np.array([c for _, c in robot_side.commands])
+    lap = (times > lap_start + 0.3) & (times < stop_time)
+    errors = [distance_to_square(kin.fk(q[:6]).position) for q in q7[lap]]
+    rate = np.sum(lap) / (stop_time - lap_start - 0.3)
+    print(f'square: mean path error {1000 * np.mean(errors):.2f} mm, max {1000 * np.max(errors):.2f} mm,'
+          f' command rate {rate:.1f} Hz')
+    assert len(errors) > 0.5 * SQUARE_PERIOD_S * 200 * 0.5, 'too few commands during the lap'
+    assert np.mean(errors) < 0.005, f'mean path error {1000 * np.mean(errors):.1f} mm'
+    assert np.all(np.isclose(q7[lap, 6], 0.05))
+
+    # stale target: the commanded joints come to rest within 1 s and stay there
+    after = times > stop_time + 1.0
+    q_after = q7[after, :6]
+    assert len(q_after) > 100
+    assert np.ptp(q_after, axis=0).max() < 1e-6, 'arm still moving 1 s after the stream stopped'
+    codes = [s for t, s in robot_side.statuses if t > stop_time]
+    assert 'stale_target_stopping' in codes and codes[-1] == 'holding'
+
+
+def test_bad_targets_are_rejected_without_crashing(system):
+    robot_side, proc = system
+    _wait_for_commands(robot_side, proc)
+    bad = pose_to_pose_stamped([0.3, 0.0, 0.2], [0, 0, 0, 1])
+    bad.pose.position.y = float('nan')
+    wrong_frame = pose_to_pose_stamped([0.3, 0.0, 0.2], [0, 0, 0, 1], frame_id='world')
+    outside = pose_to_pose_stamped([0.3, 0.0, -0.3], [0, 0, 0, 1])
+    for msg, code in ((bad, 'invalid_input'), (wrong_frame, 'invalid_input'),
+                      (outside, 'out_of_workspace')):
+        robot_side.statuses.clear()
+        robot_side.targets.publish(msg)
+        robot_side.gripper.publish(Float64(data=float('inf')))
+        robot_side.spin_for(0.3)
+        assert code in [s for _, s in robot_side.statuses]
+    assert proc.poll() is None
+    q = np.array([c for _, c in robot_side.commands[-50:]])
+    np.testing.assert_allclose(q[:, :6], np.tile(robot.HOME_Q, (len(q), 1)), atol=1e-9)

@@ -1,0 +1,111 @@
+"""sim_bridge_node over real DDS: bad commands are rejected/clamped, good ones followed, topics flow."""
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+from sensor_msgs.msg import Image, JointState  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from rev_msgs_py import qos  # noqa: E402
+from sim_bridge.world import SimWorld  # noqa: E402
+from sim_bridge.tasks import load_task  # noqa: E402
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+TOL = 2e-3  # rad / m beyond a limit that counts as leaving it
+
+
+@pytest.fixture(scope='module')
+def limits():
+    world = SimWorld(load_task('lift'))
+    lo, hi = world.lower.copy(), world.upper.copy()
+    world.close()
+    return np.append(lo, 0.0), np.append(hi, 0.08)
+
+
+@pytest.fixture(scope='module')
+def bridge():
+    proc = subprocess.Popen(
+        [sys.executable, '-m', 'sim_bridge.node', '--ros-args', '-p', 'task:=lift', '-p', 'camera_hz:=10.0',
+         '-p', 'joint_state_hz:=100.0'],
+        env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    rclpy.init()
+    node = rclpy.create_node('test_sim_bridge_client')
+    yield proc, node
+    node.destroy_node()
+    rclpy.try_shutdown()
+    proc.terminate()
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+class Collector:
+    def __init__(self, node):
+        self.joints, self.images = [], []
+        node.create_subscription(JointState, '/joint_states', self.joints.append, qos.STATE)
+        node.create_subscription(Image, '/camera/color/image_raw', self.images.append, qos.SENSOR_DATA)
+
+
+def spin_until(node, predicate, timeout_s):
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+        if predicate():
+            return True
+    return False
+
+
+def command(positions, names=None):
+    msg = JointState()
+    msg.position = [float(v) for v in positions]
+    msg.name = list(names or [])
+    return msg
+
+
+def test_bridge_rejects_bad_commands_and_follows_good(bridge, limits):
+    proc, node = bridge
+    got = Collector(node)
+    pub = node.create_publisher(JointState, 'joint_ctrl_single', qos.COMMANDS)
+    assert spin_until(node, lambda: len(got.joints) > 5 and got.images, 40.0), 'no joint states / images'
+    assert list(got.joints[-1].name) == ['joint1', 'joint2', 'joint3', 'joint4', 'joint5', 'joint6', 'gripper']
+    image = got.images[-1]
+    assert (image.width, image.height, image.encoding) == (128, 128, 'rgb8')
+    assert spin_until(node, lambda: pub.get_subscription_count() > 0, 10.0)
+    home = np.array(got.joints[-1].position)
+    bad = [command([0.1, 0.2, 0.3]), command([np.nan] * 7), command([0.0, 1.2, -1.2, 0.0, np.inf, 0.0, 0.04]),
+           command([9.0, 9.0, 9.0, 9.0, 9.0, 9.0, 0.5])]
+    for msg in bad:
+        pub.publish(msg)
+        spin_until(node, lambda: False, 0.3)
+    goal = home.copy()
+    goal[0], goal[6] = 0.3, 0.02
+    n_before = len(got.joints)
+    pub.publish(command(goal))
+    followed = spin_until(node, lambda: abs(got.joints[-1].position[0] - 0.3) < 0.01
+                          and abs(got.joints[-1].position[6] - 0.02) < 0.003, 10.0)
+    assert proc.poll() is None, 'bridge died'
+    assert followed, f'good command not followed: {got.joints[-1].position}'
+    assert len(got.joints) > n_before + 10, 'joint states stopped'
+    lo, hi = limits
+    for msg in got.joints:
+        q = np.array(msg.position)
+        assert np.all(q >= lo - TOL) and np.all(q <= hi + TOL), f'left limits: {q}'
+
+
+def test_bridge_reset_service(bridge):
+    proc, node = bridge
+    client = node.create_client(Trigger, '/sim/reset')
+    assert client.wait_for_service(timeout_sec=20.0)
+    future = client.call_async(Trigger.Request())
+    assert spin_until(node, future.done, 20.0)
+    assert future.result().success, future.result().message
+    got = Collector(node)
+    assert spin_until(node, lambda: len(got.joints) > 2, 10.0)
+    assert abs(got.joints[-1].position[0]) < 0.02  # back at home (joint1 = 0)
+    assert proc.poll() is None
