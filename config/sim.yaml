@@ -13,9 +13,9 @@ finger_max_velocity: 0.05
 camera:
   width: 128
   height: 128
-  fov_deg: 58.0
-  eye: [0.72, 0.0, 0.62]
-  target: [0.18, 0.0, 0.0]
+  fov_deg: 56.0
+  eye: [0.60, 0.0, 0.85]
+  target: [0.12, 0.0, 0.0]
   up: [-1.0, 0.0, 0.0]
   near: 0.05
   far: 2.5

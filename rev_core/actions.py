@@ -105,3 +105,10 @@ def make_action(tcp: np.ndarray, gripper: np.ndarray) -> np.ndarray:
     tcp = np.asarray(tcp, dtype=np.float64)
     g = binarize_gripper(gripper)[..., None]
     return np.concatenate([tcp[..., :3], normalize_quat(tcp[..., 3:7]), g], axis=-1)
+
+
+def to_wire_quat_pose(poses: np.ndarray) -> np.ndarray:
+    """(..., 7) poses with their quaternion put in the qw >= 0 form (translation untouched)."""
+    out = np.array(poses, dtype=np.float64, copy=True)
+    out[..., ROT] = to_wire_quat(out[..., ROT])
+    return out

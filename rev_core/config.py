@@ -210,7 +210,7 @@ class TrainConfig:
         seed: seed of every random generator.
         log_every: steps between loss log lines.
         checkpoint_every: steps between checkpoints (a final one is always written).
-        num_threads: torch intra-op threads.
+        num_threads: torch intra-op threads (1 is fastest for these small ops on a busy CPU).
     """
 
     steps: int = 6000
@@ -227,7 +227,7 @@ class TrainConfig:
     seed: int = 0
     log_every: int = 50
     checkpoint_every: int = 1000
-    num_threads: int = 2
+    num_threads: int = 1
 
     def __post_init__(self):
         _check(self.steps >= 1 and self.batch_size >= 1, 'steps and batch_size must be >= 1')

@@ -63,3 +63,20 @@ def make_demos(n: int, seed: int = 0, **kwargs) -> list[Demonstration]:
     """n demonstrations from `make_demo` with a seeded generator."""
     rng = np.random.default_rng(seed)
     return [make_demo(rng, **kwargs) for _ in range(n)]
+
+
+def tiny_config(n1: int = 8, n2: int = 5, steps: int = 300):
+    """A very small RevConfig for tests and quick experiments on CPU."""
+    from rev_core.config import RevConfig
+    cfg = RevConfig.from_dict({
+        'trajectory': {'n1': n1, 'n2': n2},
+        'encoder': {'image_size': 32, 'channels': [4, 8, 8], 'proprio_hidden': 32, 'feature_dim': 64},
+        'global_head': {'width': 64, 'layers': 2, 'heads': 4},
+        'local_head': {'width': 64, 'layers': 1, 'heads': 4},
+        'slot_transformer': {'width': 32, 'layers': 1, 'heads': 4},
+        'diffusion': {'train_steps': 50, 'ddim_steps': 8},
+        'recipe': {'blend_half_window': 2 * (n2 - 1)},
+        'train': {'steps': steps, 'batch_size': 32, 'lr': 2e-3, 'warmup_steps': 30,
+                  'ema_decay': 0.99, 'log_every': 25, 'checkpoint_every': 10_000},
+    })
+    return cfg

@@ -9,6 +9,9 @@ weights, EMA and optimiser state saved in out_dir.
 Learning rate: the paper uses 1e-4 for GPU runs of hundreds of epochs; for minutes-scale
 training on 2 CPU cores the default is 1e-3 (with 500 warm-up steps and gradient clipping),
 which reached a lower loss within the same wall time in our measurements.
+
+Threads: `num_threads` defaults to 1. On the shared 2-core box one thread ran a training
+step 3-4x faster than two (the ops are small, so thread hand-offs dominate).
 """
 from __future__ import annotations
 
@@ -71,8 +74,11 @@ def seed_everything(seed: int) -> np.random.Generator:
 
 def make_optimizer(model: torch.nn.Module, cfg: RevConfig) -> torch.optim.AdamW:
     tc = cfg.train
-    return torch.optim.AdamW(model.parameters(), lr=tc.lr, betas=tuple(tc.betas), eps=tc.eps,
-                             weight_decay=tc.weight_decay)
+    kwargs = dict(lr=tc.lr, betas=tuple(tc.betas), eps=tc.eps, weight_decay=tc.weight_decay)
+    try:  # the fused CPU kernel is ~1.5x faster for these many small tensors
+        return torch.optim.AdamW(model.parameters(), fused=True, **kwargs)
+    except (RuntimeError, TypeError):
+        return torch.optim.AdamW(model.parameters(), **kwargs)
 
 
 def _resume(out: Path, model, ema: Ema, optimizer) -> int:
@@ -135,7 +141,7 @@ def train(demos: list[Demonstration], cfg: RevConfig, out_dir, resume: bool = Fa
         ema.update(model)
         if step % every == 0 or step == tc.steps - 1:
             record = {'step': step, 'lr': optimizer.param_groups[0]['lr'],
-                      **{k: float(v) for k, v in losses.items()}}
+                      **{k: float(v.detach()) for k, v in losses.items()}}
             history.append(record)
             _log(out, record)
             bar.set_postfix(loss=f'{record[LOSS_TOTAL]:.4f}')

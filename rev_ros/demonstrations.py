@@ -77,7 +77,8 @@ def demonstration_from_episode(log: EpisodeLog, kin, closed_fraction: float = CL
         (K,) s on the same base and images (K, H, W, 3) uint8 (frames outside the joint span dropped).
 
     Raises:
-        ValueError: too few joint samples, non-increasing times, or no frame within the span.
+        ValueError: too few joint samples, non-increasing times, non-finite joints, or no frame
+            within the span.
     """
     jt = np.asarray(log.joint_times, np.float64)
     if len(jt) < 2:
@@ -85,6 +86,8 @@ def demonstration_from_episode(log: EpisodeLog, kin, closed_fraction: float = CL
     keep = np.concatenate([[True], np.diff(jt) > 0])  # drop repeated stamps
     if not np.all(np.diff(jt[keep]) > 0):
         raise ValueError('joint sample times must increase')
+    if not np.all(np.isfinite(np.asarray(log.q)[keep])):
+        raise ValueError('the recorded joint positions hold NaN or inf')
     t0, t1 = jt[0], jt[keep][-1]
     it = np.asarray(log.image_times, np.float64)
     in_span = (it >= t0) & (it <= t1)
@@ -118,7 +121,7 @@ def _skip_reason(log: EpisodeLog, task: str | None, include_failed: bool) -> str
 
 
 def demonstrations_from_bags(directory, task: str | None = None, include_failed: bool = False,
-                             warn=print, kin=None) -> tuple:
+                             warn=print, kin=None, recover: bool = False) -> tuple:
     """Load every bag under `directory` and convert the usable ones.
 
     Unreadable bags, episodes of another task, failed episodes (unless include_failed) and
@@ -130,6 +133,7 @@ def demonstrations_from_bags(directory, task: str | None = None, include_failed:
         include_failed: keep episodes whose metadata says success = false.
         warn: callable receiving one warning line per skipped bag.
         kin: PiperKinematics to share (built when None).
+        recover: passed to `read_episode` (index bags without metadata, salvage unclosed MCAP).
 
     Returns:
         (demos: list[Demonstration], used: list[str] bag paths, skipped: dict bag path -> reason).
@@ -141,7 +145,7 @@ def demonstrations_from_bags(directory, task: str | None = None, include_failed:
     demos, used, skipped = [], [], {}
     for bag in find_bags(directory):
         try:
-            log = read_episode(bag)
+            log = read_episode(bag, recover=recover)
             reason = _skip_reason(log, task, include_failed)
             if reason is None:
                 demos.append(demonstration_from_episode(log, kin))

@@ -11,10 +11,10 @@ Method (one iteration, errors and Jacobian in LOCAL_WORLD_ALIGNED, i.e. base_lin
     joints at a limit that dq pushes outwards are frozen and dq recomputed (one active-set pass)
     q   = clip(q + dq, lower + margin, upper - margin)     limits enforced every iteration
 
-If the position is still missed after that, a second pass from the best iterate with a much
-smaller orientation weight puts position first. The best iterate (lowest weighted error) is returned, so an unreachable target yields the closest
-reachable pose with `reachable=False`. A small orientation weight lets position win when the
-orientation cannot be met (PiPER's wrist limit J5 +-70 deg).
+The best iterate (lowest weighted error) is returned, so an unreachable target yields the closest
+reachable pose with `reachable=False`. The orientation weight is small so that position wins when
+the orientation cannot be met (PiPER's wrist limit J5 +-70 deg); if the position is still missed,
+a second pass from the best iterate with a much smaller orientation weight puts position first.
 """
 from dataclasses import dataclass
 
@@ -41,7 +41,8 @@ class IkConfig:
         singular_threshold: smallest weighted singular value below which damping grows and
             `near_singularity` is reported.
         damping_error_scale: weighted error norm below which the singularity damping fades out.
-        max_iterations: iteration cap per solve.
+        max_iterations: iteration cap of the main pass.
+        fallback_iterations: iteration cap of the position-first pass.
         position_tolerance_m: convergence threshold on the position error, m.
         rotation_tolerance_rad: convergence threshold on the rotation error, rad.
         reach_position_m: position error up to which the target counts as reachable, m.
@@ -59,7 +60,8 @@ class IkConfig:
     damping_max: float = 0.05
     singular_threshold: float = 0.02
     damping_error_scale: float = 0.01
-    max_iterations: int = 60
+    max_iterations: int = 50
+    fallback_iterations: int = 20
     position_tolerance_m: float = 1e-4
     rotation_tolerance_rad: float = 1e-3
     reach_position_m: float = 1e-3
@@ -200,16 +202,17 @@ class IkSolver:
         p_des = np.asarray(position, dtype=float)
         R_des = quat_to_matrix(quat_xyzw)
         q = np.clip(np.asarray(q_seed, dtype=float), self.lower, self.upper)
-        best, iterations = self._descend(q, p_des, R_des, self._w)
+        best, iterations = self._descend(q, p_des, R_des, self._w, self.cfg.max_iterations)
         if best[2] > self.cfg.reach_position_m:  # orientation likely out of reach: position first
-            fallback, more = self._descend(best[1], p_des, R_des, self._w_fallback)
+            fallback, more = self._descend(best[1], p_des, R_des, self._w_fallback,
+                                           self.cfg.fallback_iterations)
             iterations += more
             if fallback[2] < best[2]:
                 best = fallback
         return self._result(best, iterations)
 
-    def _descend(self, q, p_des, R_des, w):
-        """DLS iterations from q with error weights w (6,).
+    def _descend(self, q, p_des, R_des, w, max_iterations: int):
+        """At most max_iterations DLS iterations from q with error weights w (6,).
 
         Returns:
             ((cost, q_best (6,), position_error_m, rotation_error_rad), iterations).
@@ -218,7 +221,7 @@ class IkSolver:
         e, ep, er = self._error(q, p_des, R_des, w)
         best = (float(e @ e), q.copy(), ep, er)
         stall, it = 0, 0
-        while it < c.max_iterations:
+        while it < max_iterations:
             if ep < c.position_tolerance_m and er < c.rotation_tolerance_rad:
                 break
             dq, _ = self._step(q, e, w)

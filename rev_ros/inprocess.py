@@ -257,7 +257,8 @@ class _Track:
             self.min_dist = min(self.min_dist, d)
 
     def result(self, steps, rec, seed) -> RolloutResult:
-        self._sample()
+        if self.targets:
+            self._sample()
         w = self.world
         task_ok = w.task_success()
         dist = None if self.point is None else float(self.min_dist)

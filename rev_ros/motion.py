@@ -14,7 +14,7 @@ Example (one cycle, as in ruckig's `01_position.py`)::
     gen.set_target(q_goal)
     q, qd, qdd = gen.update()
 """
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +26,7 @@ from rev_ros.paths import config_path
 
 MOTION_LIMITS_FILE = 'motion_limits.yaml'
 _FLOAT_RESIDUE = 1e-9  # rad: clipping tolerance for floating-point residue only
+_RUNNING = (Result.Working, Result.Finished)
 _BRAKE_SAMPLES = 9  # points checked along a braking trajectory (incl. its end)
 
 
@@ -178,12 +179,13 @@ class JointTrajectoryGenerator:
             (q, qd, qdd): each (dof,) in rad, rad/s, rad/s^2; copies.
         """
         result = self._otg.update(self._inp, self._out)
-        if result not in (Result.Working, Result.Finished):
-            self.stop()
+        if result not in _RUNNING:
+            self.stop()  # a goal Ruckig cannot reach (e.g. bad input): brake instead
             result = self._otg.update(self._inp, self._out)
         q, qd, qdd = (np.asarray(self._out.new_position), np.asarray(self._out.new_velocity),
                       np.asarray(self._out.new_acceleration))
-        self.braking_for_limits = not self._can_brake_within_limits(q, qd, qdd)
+        self.braking_for_limits = (result not in _RUNNING
+                                   or not self._can_brake_within_limits(q, qd, qdd))
         if self.braking_for_limits:
             q, qd, qdd = self._brake_step()
         else:
@@ -199,8 +201,7 @@ class JointTrajectoryGenerator:
         self._write_current(self._brake_inp, q, qd, qdd)
         self._brake_inp.target_velocity = self._zero
         self._brake_inp.target_acceleration = self._zero
-        if self._brake_otg.calculate(self._brake_inp, self._brake_traj) not in (
-                Result.Working, Result.Finished):
+        if self._brake_otg.calculate(self._brake_inp, self._brake_traj) not in _RUNNING:
             return False
         # Ruckig's position_extrema are unreliable for the velocity interface: sample instead.
         duration = self._brake_traj.duration

@@ -24,9 +24,9 @@ class CameraConfig:
 
     width: int = 128
     height: int = 128
-    fov_deg: float = 58.0
-    eye: tuple = (0.72, 0.0, 0.62)
-    target: tuple = (0.18, 0.0, 0.0)
+    fov_deg: float = 56.0
+    eye: tuple = (0.60, 0.0, 0.85)
+    target: tuple = (0.12, 0.0, 0.0)
     up: tuple = (-1.0, 0.0, 0.0)
     near: float = 0.05
     far: float = 2.5

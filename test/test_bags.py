@@ -11,10 +11,10 @@ from rev_ros.bags import (BagWriter, CorruptBagError, MissingTopicError, WrongRo
 from rev_ros.bags import messages as bm
 
 
-@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
-def test_round_trip_is_exact(tmp_path, storage):
+@pytest.mark.parametrize('storage, compress', [('mcap', False), ('mcap', True), ('sqlite3', False)])
+def test_round_trip_is_exact(tmp_path, storage, compress):
     log = synthetic_log()
-    bag = write_episode(tmp_path / 'ep', log, storage=storage)
+    bag = write_episode(tmp_path / 'ep', log, storage=storage, compress=compress)
     back = read_episode(bag)
     for name in ('joint_times', 'q', 'qd', 'gripper', 'cmd_times', 'cmd', 'image_times'):
         np.testing.assert_allclose(getattr(back, name), getattr(log, name), atol=1e-9, rtol=0, err_msg=name)
@@ -133,20 +133,38 @@ def test_missing_metadata_can_be_recovered_from_storage(tmp_path, storage):
     np.testing.assert_allclose(back.camera.base_T_camera, log.camera.base_T_camera, atol=1e-12)  # /tf_static
 
 
-def test_unflushed_writer_keeps_flushed_prefix(tmp_path):
-    """A writer that dies without close keeps what flush() committed (sqlite3)."""
+@pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
+def test_unclosed_writer_keeps_flushed_prefix(tmp_path, storage):
+    """A writer that dies without close keeps what flush() wrote (mcap: salvaged with recover=True)."""
     topics = {layout.JOINT_STATES: layout.JOINT_STATE_TYPE, layout.COLOR_IMAGE: layout.IMAGE_TYPE}
-    writer = BagWriter(tmp_path / 'ep', 'sqlite3', topics, {layout.KEY_EPISODE: '{"task": "lift"}'})
+    writer = BagWriter(tmp_path / 'ep', storage, topics, {layout.KEY_EPISODE: '{"task": "lift"}'})
     for i in range(20):
         t = 1.0 + i / 30
         writer.write(layout.JOINT_STATES, bm.seconds_to_ns(t),
                      bm.serialize(bm.joint_state(t, layout.JOINT_STATE_NAMES, np.full(7, i))))
         writer.write(layout.COLOR_IMAGE, bm.seconds_to_ns(t),
                      bm.serialize(bm.rgb_image(t, np.full((4, 4, 3), i, np.uint8), 'cam')))
-        if i == 11:
+        if i in (5, 11):
             writer.flush()
-    shutil.copytree(tmp_path / 'ep', tmp_path / 'copy')  # snapshot as a kill would leave it
-    writer._writer.storage.conn.close()  # process gone: uncommitted rows lost
-    log = read_episode(tmp_path / 'copy')
+    shutil.copytree(tmp_path / 'ep', tmp_path / 'copy')  # the files as a kill would leave them
+    if storage == 'sqlite3':
+        writer._writer.storage.conn.close()  # process gone: uncommitted rows lost
+        log = read_episode(tmp_path / 'copy')
+    else:
+        with pytest.raises(CorruptBagError, match='recover=True'):
+            read_episode(tmp_path / 'copy')
+        log = read_episode(tmp_path / 'copy', recover=True)
     np.testing.assert_array_equal(log.q[:, 0], np.arange(12))
+    np.testing.assert_array_equal(log.rgb[:, 0, 0, 0], np.arange(12))
     assert log.metadata == {'task': 'lift'}
+
+
+def test_salvage_of_truncated_mcap_keeps_whole_chunks(tmp_path):
+    log = synthetic_log(steps=240, frames=120, size=(64, 64))  # 3.4 MB: three 1 MiB chunks
+    bag = write_episode(tmp_path / 'ep', log, storage='mcap')
+    break_bag(bag, 'truncate')
+    back = read_episode(bag, recover=True)
+    n = len(back.joint_times)
+    assert 0 < n < len(log.joint_times)
+    np.testing.assert_array_equal(back.q, log.q[:n])
+    np.testing.assert_array_equal(back.rgb, log.rgb[:len(back.image_times)])

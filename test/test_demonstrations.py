@@ -80,3 +80,28 @@ def test_too_short_episode_is_rejected(kin):
     log.image_times = log.image_times + 100.0
     with pytest.raises(ValueError, match='no camera frame'):
         demonstration_from_episode(log, kin)
+    log = synthetic_log()
+    log.q[3, 2] = np.nan
+    with pytest.raises(ValueError, match='NaN'):
+        demonstration_from_episode(log, kin)
+
+
+def test_from_bags_skips_other_tasks_failed_and_broken(tmp_path, kin):
+    from rev_ros.demonstrations import demonstrations_from_bags
+    for name, meta in (('a_ok', {'task': 'lift', 'success': True}), ('b_push', {'task': 'push', 'success': True}),
+                       ('c_failed', {'task': 'lift', 'success': False}), ('d_via', {'task': 'lift-via'}),
+                       ('e_unknown', {})):
+        log = synthetic_log(depth=False)
+        log.metadata = meta
+        write_episode(tmp_path / name, log, 'sqlite3')
+    (tmp_path / 'f_broken').mkdir()
+    (tmp_path / 'f_broken' / 'f_broken.db3').write_bytes(b'garbage' * 100)
+    (tmp_path / 'f_broken' / 'metadata.yaml').write_text('rosbag2_bagfile_information: {}')
+    warnings = []
+    demos, used, skipped = demonstrations_from_bags(tmp_path, 'lift', warn=warnings.append, kin=kin)
+    assert [p.split('/')[-1] for p in used] == ['a_ok', 'd_via', 'e_unknown'] and len(demos) == 3
+    assert {p.split('/')[-1] for p in skipped} == {'b_push', 'c_failed', 'f_broken'}
+    assert any('f_broken' in w and 'metadata key is missing' in w for w in warnings), warnings
+    _demos, used, _skipped = demonstrations_from_bags(tmp_path, 'lift', include_failed=True, warn=warnings.append,
+                                                      kin=kin)
+    assert len(used) == 4

@@ -110,14 +110,18 @@ class LoopbackRobot:
         rclpy.shutdown(context=self.context)
 
 
+def _ik_node_args(ns: str) -> list:
+    """--ros-args parameters putting every ik_node topic under namespace ns."""
+    names = {'target_topic': topics.TARGET_POSE, 'gripper_topic': topics.GRIPPER_CMD,
+             'joint_states_topic': topics.JOINT_STATES, 'command_topic': '/' + topics.JOINT_CTRL_SINGLE,
+             'status_topic': topics.IK_STATUS}
+    return sum((['-p', f'{key}:={ns}{topic}'] for key, topic in names.items()), [])
+
+
 @pytest.fixture
 def system():
     ns = f'/ik_test_{os.getpid()}'
-    remaps = [f'-p target_topic:={ns}{topics.TARGET_POSE}', f'-p gripper_topic:={ns}{topics.GRIPPER_CMD}',
-              f'-p joint_states_topic:={ns}{topics.JOINT_STATES}',
-              f'-p command_topic:={ns}/{topics.JOINT_CTRL_SINGLE}', f'-p status_topic:={ns}{topics.IK_STATUS}']
-    args = ' '.join(remaps).split()
-    proc = subprocess.Popen([sys.executable, '-m', 'rev_ros.nodes.ik_node', '--ros-args', *args],
+    proc = subprocess.Popen([sys.executable, '-m', 'rev_ros.nodes.ik_node', '--ros-args', *_ik_node_args(ns)],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     robot_side = LoopbackRobot(ns)
     try:
@@ -196,3 +200,101 @@ def test_bad_targets_are_rejected_without_crashing(system):
     assert proc.poll() is None
     q = np.array([c for _, c in robot_side.commands[-50:]])
     np.testing.assert_allclose(q[:, :6], np.tile(robot.HOME_Q, (len(q), 1)), atol=1e-9)
+
+
+# ---- against the PyBullet sim bridge --------------------------------------------------------------
+SIM_TOPICS = ('joint_ctrl_topic', 'joint_states_topic', 'joint_states_single_topic', 'end_pose_topic',
+              'color_topic', 'depth_topic', 'camera_info_topic', 'task_status_topic', 'clock_topic',
+              'reset_service')
+
+
+class SimObserver:
+    """Test-side node: streams targets to ik_node and records the sim's /joint_states."""
+
+    def __init__(self, ns: str):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = Node('ik_sim_observer', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.targets = self.node.create_publisher(PoseStamped, ns + topics.TARGET_POSE, qos.COMMANDS)
+        self.node.create_subscription(JointState, ns + topics.JOINT_STATES, self.on_state, qos.STATE)
+        self.states = []  # (receive time s, q (6,), qd (6,))
+
+    def on_state(self, msg: JointState) -> None:
+        self.states.append((time.monotonic(), joint_positions(msg, robot.ARM_JOINTS),
+                            np.asarray(msg.velocity[:6]) if msg.velocity else np.zeros(6)))
+
+    spin_for = LoopbackRobot.spin_for
+    close = LoopbackRobot.close
+
+
+def _sim_bridge_args(ns: str):
+    pytest.importorskip('sim_bridge.node')
+    from sim_bridge.bridge_config import SimBridgeConfig
+    defaults = SimBridgeConfig()
+    args = ['-p', 'camera_hz:=1.0', '-p', 'camera_width:=32', '-p', 'camera_height:=32',
+            '-p', 'publish_depth:=false']
+    for name in SIM_TOPICS:
+        value = getattr(defaults, name)
+        args += ['-p', f'{name}:={ns}{"" if value.startswith("/") else "/"}{value}']
+    return args
+
+
+@pytest.fixture
+def sim_system():
+    ns = f'/ik_sim_{os.getpid()}'
+    sim_args = _sim_bridge_args(ns)
+    procs = [subprocess.Popen([sys.executable, '-m', 'sim_bridge.node', '--ros-args', *sim_args],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT),
+             subprocess.Popen([sys.executable, '-m', 'rev_ros.nodes.ik_node', '--ros-args',
+                               *_ik_node_args(ns)],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT)]
+    observer = SimObserver(ns)
+    try:
+        yield observer, procs
+    finally:
+        observer.close()
+        for proc in procs:
+            proc.terminate()
+        for proc in procs:
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
+def test_square_tracking_in_simulation(sim_system):
+    observer, procs = sim_system
+    kin = PiperKinematics()
+    quat = kin.fk(robot.HOME_Q).quaternion_xyzw
+    deadline = time.monotonic() + STARTUP_TIMEOUT_S
+    while not observer.states:
+        for proc in procs:
+            assert proc.poll() is None, proc.stdout.read().decode(errors='replace')
+        assert time.monotonic() < deadline, 'no /joint_states from sim_bridge_node'
+        observer.spin_for(0.1)
+
+    def send(t):
+        observer.targets.publish(pose_to_pose_stamped(square_point(t), quat))
+
+    observer.spin_for(3.0, every=lambda t: send(0.0))  # approach the first corner from the start pose
+    lap_start = time.monotonic()
+    observer.spin_for(SQUARE_PERIOD_S, every=send)
+    stop_time = time.monotonic()
+    observer.spin_for(2.5)
+
+    times = np.array([s[0] for s in observer.states])
+    q = np.array([s[1] for s in observer.states])
+    qd = np.array([s[2] for s in observer.states])
+    lap = (times > lap_start + 0.3) & (times < stop_time)
+    errors = [distance_to_square(kin.fk(x).position) for x in q[lap]]
+    print(f'sim square: mean path error {1000 * np.mean(errors):.2f} mm, '
+          f'max {1000 * np.max(errors):.2f} mm, {np.sum(lap)} joint states')
+    assert np.sum(lap) > 100, 'too few joint states during the lap'
+    assert np.mean(errors) < 0.005, f'mean path error {1000 * np.mean(errors):.1f} mm'
+    after = times > stop_time + 1.2
+    assert np.sum(after) > 50
+    assert np.abs(qd[after]).max() < 0.02, 'joints still moving 1.2 s after the stream stopped'
+    assert np.ptp(q[after], axis=0).max() < 0.005

@@ -8,15 +8,19 @@ import time
 import numpy as np
 import pytest
 import rclpy
+import yaml
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from sensor_msgs.msg import Image, JointState
+from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_srvs.srv import Trigger
 
 from rev_msgs_py import qos, topics
+from rev_msgs_py.camera_info import intrinsics_to_camera_info
 from rev_msgs_py.image import numpy_to_image
 from rev_msgs_py.joint_state import build_joint_state
 from rev_ros.bags import find_bags, layout, read_episode
+from rev_ros.nodes.recorder_node import NODE_NAME
+from rev_ros.paths import config_path
 
 pytestmark = [pytest.mark.ros]
 
@@ -24,6 +28,8 @@ RATE_HZ = 30.0
 FLUSH_S = 0.2
 NAMES = list(layout.JOINT_STATE_NAMES)
 SIZE = 16
+K = np.array([[20.0, 0, 8], [0, 20.0, 8], [0, 0, 1]])
+CAMERA_POSE = (0.5, 0.0, 0.6, 1.0, 0.0, 0.0, 0.0)  # x y z, qx qy qz qw: 180 deg about x
 
 
 def frame(i: int) -> np.ndarray:
@@ -44,12 +50,15 @@ class Publisher:
         self.executor.add_node(self.node)
         self.joints = self.node.create_publisher(JointState, ns + topics.JOINT_STATES, qos.STATE)
         self.images = self.node.create_publisher(Image, ns + topics.COLOR_IMAGE, qos.SENSOR_DATA)
+        self.infos = self.node.create_publisher(CameraInfo, ns + topics.COLOR_CAMERA_INFO, qos.SENSOR_DATA)
+        self.cmds = self.node.create_publisher(JointState, f'{ns}/{topics.JOINT_CTRL_SINGLE}', qos.COMMANDS)
         self.ns = ns
         self.stamps = []
 
     def wait_matched(self, proc, timeout=30.0):
         deadline = time.monotonic() + timeout
-        while self.joints.get_subscription_count() < 1 or self.images.get_subscription_count() < 1:
+        pubs = (self.joints, self.images, self.infos, self.cmds)
+        while min(p.get_subscription_count() for p in pubs) < 1:
             assert proc.poll() is None, proc.stdout.read().decode(errors='replace')
             assert time.monotonic() < deadline, 'recorder never subscribed'
             self.executor.spin_once(timeout_sec=0.05)
@@ -63,6 +72,8 @@ class Publisher:
             q = np.append(np.full(6, 0.01 * i), 0.05)
             self.joints.publish(build_joint_state(NAMES, q, np.zeros(7), stamp=t))
             self.images.publish(numpy_to_image(frame(i), 'rgb8', topics.CAMERA_OPTICAL_FRAME, stamp=t))
+            self.infos.publish(intrinsics_to_camera_info(K, SIZE, SIZE, topics.CAMERA_OPTICAL_FRAME, stamp=t))
+            self.cmds.publish(build_joint_state(NAMES, np.append(q[:6], 0.08 * (i % 2)), stamp=t))
             self.stamps.append(t)
             time.sleep(1.0 / RATE_HZ)
 
@@ -79,15 +90,19 @@ class Publisher:
         rclpy.try_shutdown(context=self.context)
 
 
-def start_recorder(tmp_path, ns: str, auto_start: bool):
+def start_recorder(tmp_path, ns: str, auto_start: bool, storage: str = 'sqlite3'):
     remaps = []
     for topic in (topics.JOINT_STATES, topics.JOINT_CTRL_SINGLE, topics.COLOR_IMAGE,
                   topics.DEPTH_IMAGE, topics.COLOR_CAMERA_INFO):
         remaps += ['-r', f'{topic}:={ns}{"" if topic.startswith("/") else "/"}{topic}']
-    cmd = [sys.executable, '-m', 'rev_ros.nodes.recorder_node', '--ros-args',
-           '-r', f'__node:=recorder_{os.getpid()}', '-p', f'out_dir:={tmp_path}',
+    name = f'recorder_{os.getpid()}'
+    params = yaml.safe_load(config_path('nodes', 'recorder.yaml').read_text())
+    (tmp_path / 'params.yaml').write_text(yaml.safe_dump({name: params[NODE_NAME]}))
+    cmd = [sys.executable, '-m', 'rev_ros.nodes.recorder_node', '--ros-args', '-r', f'__node:={name}',
+           '--params-file', str(tmp_path / 'params.yaml'), '-p', f'out_dir:={tmp_path / "bags"}',
            '-p', f'auto_start:={str(auto_start).lower()}', '-p', 'task:=lift', '-p', 'seed:=7',
-           '-p', f'flush_period_s:={FLUSH_S}', *remaps]
+           '-p', f'flush_period_s:={FLUSH_S}', '-p', f'camera_pose:={list(CAMERA_POSE)}',
+           '-p', f'storage:={storage}', *remaps]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
 
 
@@ -97,8 +112,8 @@ def rig(tmp_path):
     pub = Publisher(ns)
     procs = []
 
-    def launch(auto_start=True):
-        proc = start_recorder(tmp_path, ns, auto_start)
+    def launch(auto_start=True, storage='sqlite3'):
+        proc = start_recorder(tmp_path, ns, auto_start, storage)
         procs.append(proc)
         pub.wait_matched(proc)
         return proc
@@ -112,21 +127,23 @@ def rig(tmp_path):
         pub.close()
 
 
-def read_only_bag(tmp_path):
-    bags = find_bags(tmp_path)
+def read_only_bag(tmp_path, recover=False):
+    bags = find_bags(tmp_path / 'bags')
     assert len(bags) == 1, bags
-    return read_episode(bags[0])
+    return read_episode(bags[0], recover=recover)
 
 
-def test_sigkill_leaves_bag_readable_up_to_last_flush(rig):
+@pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
+def test_sigkill_leaves_bag_readable_up_to_last_flush(rig, storage):
+    """sqlite3 bags read as they are; an unclosed mcap is salvaged with recover=True."""
     tmp_path, pub, launch = rig
-    proc = launch(auto_start=True)
+    proc = launch(auto_start=True, storage=storage)
     pub.publish_for(1.5)
     kill_index = len(pub.stamps)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=5)
     pub.publish_for(0.2)  # published after the kill: must not be there
-    log = read_only_bag(tmp_path)
+    log = read_only_bag(tmp_path, recover=storage == 'mcap')
     n = len(log.joint_times)
     assert n <= kill_index
     # Everything older than two flush periods (plus DDS slack) before the kill is durable.
@@ -149,6 +166,11 @@ def test_signal_closes_bag_cleanly(rig, sig):
     log = read_only_bag(tmp_path)
     np.testing.assert_allclose(log.joint_times, pub.stamps, atol=1e-9)  # reliable: every sample
     assert len(log.image_times) >= 0.8 * len(pub.stamps)  # best effort on loopback
+    np.testing.assert_allclose(log.cmd_times, pub.stamps, atol=1e-9)
+    np.testing.assert_allclose(log.cmd[:, 6], 0.08 * (np.arange(len(pub.stamps)) % 2))
+    np.testing.assert_array_equal(log.camera.k, K)
+    np.testing.assert_allclose(log.camera.base_T_camera[:3, 3], CAMERA_POSE[:3])
+    np.testing.assert_allclose(log.camera.base_T_camera[:3, :3], np.diag([1.0, -1.0, -1.0]), atol=1e-12)
     assert log.metadata['stop_reason'] == 'shutdown'
 
 
@@ -166,7 +188,7 @@ def test_services_start_and_stop_episodes(rig):
         assert reply.success, reply.message
     proc.send_signal(signal.SIGINT)
     proc.wait(timeout=15)
-    logs = [read_episode(b) for b in find_bags(tmp_path)]
+    logs = [read_episode(b) for b in find_bags(tmp_path / 'bags')]
     assert len(logs) == 2
     assert logs[0].joint_times[-1] < logs[1].joint_times[0]
     assert all(log.metadata['stop_reason'] == 'service' for log in logs)

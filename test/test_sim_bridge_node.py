@@ -109,3 +109,22 @@ def test_bridge_reset_service(bridge):
     assert spin_until(node, lambda: len(got.joints) > 2, 10.0)
     assert abs(got.joints[-1].position[0]) < 0.02  # back at home (joint1 = 0)
     assert proc.poll() is None
+
+
+def test_help_exits_without_ros():
+    out = subprocess.run([sys.executable, '-m', 'sim_bridge.node', '--help'], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0 and 'joint_ctrl_single' in out.stdout and 'camera_hz' in out.stdout
+
+
+def test_params_yaml_mirrors_config():
+    import dataclasses
+
+    import yaml
+
+    from sim_bridge.bridge_config import SimBridgeConfig
+    from sim_bridge.files import config_file
+    with open(config_file('nodes', 'sim_bridge.yaml'), encoding='utf-8') as f:
+        params = yaml.safe_load(f)['sim_bridge_node']['ros__parameters']
+    assert SimBridgeConfig(**params) == SimBridgeConfig()
+    assert set(params) == {f.name for f in dataclasses.fields(SimBridgeConfig)}

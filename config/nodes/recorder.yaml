@@ -2,7 +2,7 @@
 recorder_node:
   ros__parameters:
     out_dir: bags
-    storage: sqlite3          # sqlite3 survives SIGKILL up to the last flush; mcap needs a clean stop
+    storage: sqlite3          # sqlite3: readable as is after SIGKILL; mcap: salvage with recover=True
     bag_prefix: episode
     auto_start: false
     task: ''

@@ -5,15 +5,16 @@ transaction open for the whole bag, so a killed process would leave an unreadabl
 `flush()` commits the sqlite3 transaction and (re)writes metadata.yaml atomically with the
 counts so far; the recorder calls it periodically. A killed recorder therefore leaves a bag
 with every message up to the last flush and a metadata.yaml listing every topic (counts may be
-stale, which rosbags' reader tolerates). MCAP storage buffers 1 MiB chunks and writes its
-index only on close: use sqlite3 where the writer may be killed.
+stale, which rosbags' reader tolerates). MCAP storage writes its index only on close: after a
+kill, `flush()` has left complete chunks that `read_episode(..., recover=True)` salvages
+(`rev_ros.bags.mcap_recovery`); plain readers need sqlite3 or a clean close.
 """
 import json
 from io import StringIO
 from pathlib import Path
 
 from rosbags.interfaces import ConnectionExtRosbag2
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.rosbag2.metadata import dump_qos_v9
 from ruamel.yaml import YAML
 
@@ -32,14 +33,20 @@ class BagWriter:
         storage: 'mcap' or 'sqlite3'.
         topics: topic -> message type of the connections to create, in order.
         custom_data: str -> str entries for the metadata custom_data.
+        compress: zstd-compress the MCAP chunks (MCAP only; readers decompress transparently).
     """
 
-    def __init__(self, bag_dir, storage: str, topics: dict, custom_data: dict | None = None):
+    def __init__(self, bag_dir, storage: str, topics: dict, custom_data: dict | None = None,
+                 compress: bool = False):
         if storage not in PLUGINS:
             raise ValueError(f'storage must be one of {sorted(PLUGINS)}, got {storage!r}')
+        if compress and storage != 'mcap':
+            raise ValueError('compression is supported for mcap storage only')
         self.path = Path(bag_dir)
         self.storage = storage
         self._writer = Writer(self.path, version=layout.ROSBAG2_VERSION, storage_plugin=PLUGINS[storage])
+        if compress:
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         for key, value in (custom_data or {}).items():
             self._writer.set_custom_data(key, value)
         self._writer.open()
@@ -64,8 +71,12 @@ class BagWriter:
 
     def flush(self) -> None:
         """Make everything written so far durable and describe it in metadata.yaml."""
+        storage = self._writer.storage
         if self.storage == 'sqlite3':
-            self._writer.storage.conn.commit()
+            storage.conn.commit()
+        elif storage.chunk.msgs:  # mcap: write the pending chunk so a salvage scan finds it
+            storage.close_chunk()
+            storage.bio.flush()
         tmp = self.path / 'metadata.yaml.tmp'
         tmp.write_text(self._metadata_text(), 'utf8')
         tmp.replace(self.path / 'metadata.yaml')

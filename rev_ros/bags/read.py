@@ -4,10 +4,12 @@ import sqlite3
 from pathlib import Path
 
 import numpy as np
+import yaml
 from rosbags.rosbag2 import Reader
 
 from rev_ros.bags import layout, messages
 from rev_ros.bags.errors import BadMessageError, BagError, CorruptBagError, MissingTopicError, WrongRobotError
+from rev_ros.bags.mcap_recovery import scan_mcap
 from rev_ros.episode_log import CameraModel, EpisodeLog
 
 STORAGE_PATTERNS = ('*.db3', '*.mcap')
@@ -33,7 +35,7 @@ def _roll_back_hot_journal(bag_dir: Path) -> None:
         if Path(f'{db}-journal').exists():
             try:
                 with sqlite3.connect(db) as conn:
-                    conn.execute('PRAGMA quick_check').fetchall()
+                    conn.execute('SELECT count(*) FROM sqlite_master').fetchall()  # rolls a hot journal back
             except sqlite3.Error:
                 pass  # the reader reports the damage
 
@@ -66,30 +68,65 @@ def _describe(err: Exception) -> str:
     text = ' '.join(str(err).split())
     text = text if len(text) <= 240 else text[:237] + '...'
     if 'end magic' in text:
-        text += ' (the .mcap file is truncated or its writer never closed it)'
+        text += ' (the .mcap file is truncated or its writer never closed it; recover=True salvages it)'
     elif 'malformed' in text or 'not a database' in text:
         text += ' (the .db3 file is truncated or not an sqlite3 database)'
     return text
 
 
-def _read_messages(bag_dir: Path, reader: Reader) -> dict:
-    """topic -> list of deserialised messages, for the layout's topics."""
-    wanted = [c for c in reader.connections if c.topic in layout.TOPIC_TYPES]
+def _load_raw(bag_dir: Path, recover: bool) -> tuple:
+    """(custom_data, topics present, [(topic, msgtype, cdr bytes)]) of the layout's topics."""
+    try:
+        reader = _open_reader(bag_dir, recover)
+    except CorruptBagError:
+        mcaps = sorted(bag_dir.glob('*.mcap'))
+        if not (recover and mcaps):
+            raise
+        return _salvage_mcap(bag_dir, mcaps[0])
+    try:
+        custom = _custom_data(reader)
+        wanted = [c for c in reader.connections if c.topic in layout.TOPIC_TYPES]
+        records = [(c.topic, c.msgtype, raw) for c, _t, raw in reader.messages(connections=wanted)]
+    except Exception as err:
+        raise CorruptBagError(bag_dir, f'cannot read messages: {_describe(err)}') from err
+    finally:
+        reader.close()
+    return custom, {c.topic for c in wanted}, records
+
+
+def _salvage_mcap(bag_dir: Path, path: Path) -> tuple:
+    """The complete chunks of an unclosed .mcap, with the custom_data of a stale metadata.yaml."""
+    try:
+        found = scan_mcap(path)
+    except (OSError, ValueError) as err:
+        raise CorruptBagError(bag_dir, f'cannot salvage {path.name}: {err}') from err
+    records = [(topic, msgtype, raw) for topic, msgtype, _t, raw in found if topic in layout.TOPIC_TYPES]
+    return _metadata_yaml_custom(bag_dir), {r[0] for r in records}, records
+
+
+def _metadata_yaml_custom(bag_dir: Path) -> dict:
+    try:
+        info = yaml.safe_load((bag_dir / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+        return dict(info.get('custom_data') or {})
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return {}
+
+
+def _deserialize(bag_dir: Path, present: set, records: list) -> dict:
+    """topic -> list of deserialised messages; checks types and the required topics."""
     streams = {topic: [] for topic in layout.TOPIC_TYPES}
     try:
-        for conn, _t, raw in reader.messages(connections=wanted):
-            if conn.msgtype != layout.TOPIC_TYPES[conn.topic]:
-                raise BadMessageError(bag_dir, f'{conn.topic} has type {conn.msgtype}, '
-                                      f'expected {layout.TOPIC_TYPES[conn.topic]}')
-            streams[conn.topic].append(messages.deserialize(raw, conn.msgtype))
+        for topic, msgtype, raw in records:
+            if msgtype != layout.TOPIC_TYPES[topic]:
+                raise BadMessageError(bag_dir, f'{topic} has type {msgtype}, expected {layout.TOPIC_TYPES[topic]}')
+            streams[topic].append(messages.deserialize(raw, msgtype))
     except BagError:
         raise
     except Exception as err:
-        raise CorruptBagError(bag_dir, f'cannot read messages: {_describe(err)}') from err
+        raise CorruptBagError(bag_dir, f'cannot decode messages: {_describe(err)}') from err
     for topic in layout.REQUIRED_TOPICS:
         if not streams[topic]:
-            raise MissingTopicError(bag_dir, f'has no {topic} messages'
-                                    if any(c.topic == topic for c in wanted) else f'has no {topic}')
+            raise MissingTopicError(bag_dir, f'has no {topic} messages' if topic in present else f'has no {topic}')
     return streams
 
 
@@ -188,7 +225,8 @@ def read_episode(bag_dir, recover: bool = False) -> EpisodeLog:
     Args:
         bag_dir: the rosbag2 directory.
         recover: when metadata.yaml is missing, index the storage file itself (the episode
-            metadata and camera extrinsics kept in custom_data are then lost).
+            metadata and camera extrinsics kept in custom_data are then lost); when an .mcap
+            was never closed (writer killed), salvage its complete chunks.
 
     Returns:
         The EpisodeLog, streams sorted by header stamp (s), joints taken by name.
@@ -200,12 +238,8 @@ def read_episode(bag_dir, recover: bool = False) -> EpisodeLog:
         BadMessageError: inconsistent arrays or unsupported image encodings.
     """
     bag_dir = Path(bag_dir)
-    reader = _open_reader(bag_dir, recover)
-    try:
-        custom = _custom_data(reader)
-        streams = _read_messages(bag_dir, reader)
-    finally:
-        reader.close()
+    custom, present, records = _load_raw(bag_dir, recover)
+    streams = _deserialize(bag_dir, present, records)
     jt, q, qd, grip = _joint_arrays(bag_dir, streams[layout.JOINT_STATES])
     ct, cmd = _command_arrays(bag_dir, streams[layout.JOINT_CTRL_SINGLE])
     it, rgb = _image_stack(bag_dir, layout.COLOR_IMAGE, streams[layout.COLOR_IMAGE], messages.decode_color)

@@ -3,6 +3,7 @@ import json
 
 import numpy as np
 
+from rev_ros import robot
 from rev_ros.bags import layout, messages
 from rev_ros.bags.bag_writer import BagWriter
 from rev_ros.episode_log import EpisodeLog
@@ -20,7 +21,7 @@ def episode_custom_data(log: EpisodeLog) -> dict:
 def camera_json(base_T_camera, frame_id: str) -> str:
     """JSON text of the camera extrinsics entry."""
     return json.dumps({'base_T_camera': np.asarray(base_T_camera, float).tolist(),
-                       'frame_id': frame_id, 'parent_frame': layout.robot.BASE_FRAME})
+                       'frame_id': frame_id, 'parent_frame': robot.BASE_FRAME})
 
 
 def _json_default(value):
@@ -52,7 +53,7 @@ def _joint_messages(log: EpisodeLog):
 
 
 def _camera_messages(log: EpisodeLog):
-    frame = log.camera.frame_id if log.camera is not None else layout.robot.BASE_FRAME
+    frame = log.camera.frame_id if log.camera is not None else robot.BASE_FRAME
     for i, t in enumerate(log.image_times):
         yield t, layout.COLOR_IMAGE, messages.rgb_image(t, log.rgb[i], frame)
         if log.depth is not None:
@@ -62,7 +63,7 @@ def _camera_messages(log: EpisodeLog):
     if log.camera is not None:
         t0 = float(min(log.joint_times[:1].tolist() + log.image_times[:1].tolist() or [0.0]))
         yield t0, layout.TF_STATIC, messages.tf_static(
-            t0, layout.robot.BASE_FRAME, log.camera.frame_id, np.asarray(log.camera.base_T_camera))
+            t0, robot.BASE_FRAME, log.camera.frame_id, np.asarray(log.camera.base_T_camera))
 
 
 def check_log(log: EpisodeLog) -> None:
@@ -79,19 +80,21 @@ def check_log(log: EpisodeLog) -> None:
         raise ValueError(f'EpisodeLog.depth shape {log.depth.shape} != rgb {log.rgb.shape[:3]}')
 
 
-def write_episode(bag_dir, log: EpisodeLog, storage: str = 'mcap'):
+def write_episode(bag_dir, log: EpisodeLog, storage: str = 'mcap', compress: bool = False):
     """Write one episode as a standard rosbag2 directory.
 
     Args:
         bag_dir: directory to create (must not exist).
         log: the episode; times in s (>= 0) become header stamps and log times alike.
         storage: 'mcap' or 'sqlite3'.
+        compress: zstd chunk compression (mcap only).
 
     Returns:
         The bag directory as a Path.
 
     Raises:
         ValueError: inconsistent log arrays or negative times.
+        ValueError: compress with sqlite3 storage.
         rosbags.rosbag2.WriterError: `bag_dir` exists already.
     """
     check_log(log)
@@ -99,7 +102,7 @@ def write_episode(bag_dir, log: EpisodeLog, storage: str = 'mcap'):
         ((messages.seconds_to_ns(t), i, topic, msg)
          for i, (t, topic, msg) in enumerate([*_joint_messages(log), *_camera_messages(log)])),
         key=lambda item: item[:2])
-    with BagWriter(bag_dir, storage, _topics(log), episode_custom_data(log)) as writer:
+    with BagWriter(bag_dir, storage, _topics(log), episode_custom_data(log), compress) as writer:
         for ns, _i, topic, msg in stream:
             writer.write(topic, ns, messages.serialize(msg))
     return writer.path

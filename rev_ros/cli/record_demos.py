@@ -21,7 +21,9 @@ def add_parser(sub):
     p.add_argument('--keep-failed', action='store_true', help='also write episodes the expert failed')
     p.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap', help='rosbag2 storage (default mcap)')
     p.add_argument('--camera-rate', type=float, default=30.0, help='camera frame rate of the bags, Hz (default 30)')
-    p.add_argument('--no-depth', action='store_true', help='leave the depth stream out (halves the bag size)')
+    p.add_argument('--no-depth', action='store_true', help='leave the depth stream out')
+    p.add_argument('--no-compress', action='store_true',
+                   help='write uncompressed MCAP chunks (default: zstd, ~25x smaller; sqlite3 is never compressed)')
     p.set_defaults(func=run)
 
 
@@ -55,8 +57,20 @@ class _Rollouts:
 
 
 def record(task: str, episodes: int, out, seed0: int = 0, keep_failed: bool = False, storage: str = 'mcap',
-           camera_rate_hz: float = 30.0, depth: bool = True, progress: bool = True) -> dict:
+           camera_rate_hz: float = 30.0, depth: bool = True, compress: bool = True, progress: bool = True) -> dict:
     """Run the expert on `episodes` seeds and write the bags.
+
+    Args:
+        task: task name (config/tasks/<task>.yaml; '-via' variants too).
+        episodes: number of seeds, seed0 .. seed0 + episodes - 1.
+        out: output folder; bags are out/<task>_seed<NNNNN>.
+        seed0: first seed.
+        keep_failed: also write the episodes the expert failed (metadata success = false).
+        storage: 'mcap' or 'sqlite3'.
+        camera_rate_hz: camera frame rate of the log, Hz.
+        depth: record the depth stream.
+        compress: zstd MCAP chunks (ignored for sqlite3).
+        progress: show a tqdm bar.
 
     Returns:
         The summary dict also written to out/summary.json.
@@ -82,7 +96,8 @@ def record(task: str, episodes: int, out, seed0: int = 0, keep_failed: bool = Fa
                 log = result.log
                 if not depth:
                     log.depth = None
-                bag = write_episode(out / bag_name(task, seed), log, storage=storage)
+                bag = write_episode(out / bag_name(task, seed), log, storage=storage,
+                                    compress=compress and storage == 'mcap')
                 kept.append(bag.name)
                 sizes.append(_dir_size_mb(bag))
             walls.append(time.perf_counter() - t0)
@@ -94,7 +109,7 @@ def record(task: str, episodes: int, out, seed0: int = 0, keep_failed: bool = Fa
         'task': task, 'seeds': seeds, 'success': {str(s): ok for s, ok in success.items()},
         'successes': n_ok, 'success_rate': n_ok / max(len(seeds), 1), 'kept_bags': kept,
         'dropped_failed': 0 if keep_failed else len(seeds) - n_ok, 'storage': storage,
-        'camera_rate_hz': camera_rate_hz, 'depth': depth,
+        'compressed': compress and storage == 'mcap', 'camera_rate_hz': camera_rate_hz, 'depth': depth,
         'wall_s': time.perf_counter() - t_start, 'wall_s_per_episode': sum(walls) / max(len(walls), 1),
         'bag_mb_mean': sum(sizes) / len(sizes) if sizes else 0.0}
     (out / SUMMARY_FILE).write_text(json.dumps(summary, indent=2))
@@ -108,7 +123,7 @@ def run(args) -> int:
         return 2
     try:
         s = record(args.task, args.episodes, args.out, args.seed0, args.keep_failed, args.storage,
-                   args.camera_rate, depth=not args.no_depth)
+                   args.camera_rate, depth=not args.no_depth, compress=not args.no_compress)
     except (FileExistsError, FileNotFoundError, ValueError) as err:
         print(f'rev record-demos: {err}')
         return 2

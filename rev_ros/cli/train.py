@@ -28,6 +28,8 @@ def add_parser(sub):
     p.add_argument('--resume', action='store_true', help='continue the run in --out')
     p.add_argument('--seed', type=int, default=None, help='training seed (overrides the YAML)')
     p.add_argument('--include-failed', action='store_true', help='also train on failed episodes')
+    p.add_argument('--recover', action='store_true',
+                   help='also use bags without metadata.yaml or with an unclosed .mcap (killed recorder)')
     p.set_defaults(func=run)
 
 
@@ -52,7 +54,8 @@ def build_config(args, task):
 
 
 def _command() -> str:
-    return 'rev ' + shlex.join(sys.argv[1:]) if Path(sys.argv[0]).name == 'rev' else shlex.join(sys.argv)
+    """The command line as typed (`rev train ...`; argv[0] may also be `python -m rev_ros.cli.main`)."""
+    return 'rev ' + shlex.join(sys.argv[1:])
 
 
 def write_report(out: Path, info: dict) -> None:
@@ -77,7 +80,8 @@ def write_report(out: Path, info: dict) -> None:
 
 
 def _loss(record) -> str:
-    return 'n/a' if not record else f'{record.get("total", next(iter(record.values()))):.4f} (step {record["step"]})'
+    from rev_core.model import LOSS_TOTAL
+    return 'n/a' if not record else f'{record[LOSS_TOTAL]:.4f} (step {record["step"]})'
 
 
 def run(args) -> int:
@@ -92,7 +96,8 @@ def run(args) -> int:
     try:
         task = load_task(args.task)
         cfg = build_config(args, task)
-        demos, used, skipped = demonstrations_from_bags(args.bags, args.task, args.include_failed)
+        demos, used, skipped = demonstrations_from_bags(args.bags, args.task, args.include_failed,
+                                                        recover=args.recover)
     except (FileNotFoundError, ValueError) as err:
         print(f'rev train: {err}')
         return 2

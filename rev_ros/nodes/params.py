@@ -6,6 +6,8 @@ overrides any subset. Supported field types: bool, int, float, str and lists of 
 import dataclasses
 import sys
 
+from rcl_interfaces.msg import ParameterDescriptor
+
 
 def declare_from_dataclass(node, config):
     """Declare every field of `config` as a parameter of `node` and return the resolved copy.
@@ -22,7 +24,12 @@ def declare_from_dataclass(node, config):
         default = getattr(config, f.name)
         if isinstance(default, tuple):
             default = list(default)
-        value = node.declare_parameter(f.name, default).value
+        if isinstance(default, list) and not default:
+            # An empty list has no type: let the override (YAML or -p) decide it.
+            value = node.declare_parameter(f.name, None, ParameterDescriptor(dynamic_typing=True)).value
+            value = [] if value is None else list(value)
+        else:
+            value = node.declare_parameter(f.name, default).value
         if isinstance(getattr(config, f.name), tuple):
             value = tuple(value)
         values[f.name] = value

@@ -5,14 +5,16 @@ Subscribes (all remappable) to /joint_states, joint_ctrl_single, /camera/color/i
 layout of `rev_ros.bags.layout` (bag topics use the canonical names whatever the remapping).
 Services: `~/start_episode`, `~/stop_episode` (std_srvs/Trigger), `~/set_success`
 (std_srvs/SetBool, marks the current or last episode). Parameter `auto_start` opens an episode
-at start-up. Bags are flushed every `flush_period_s` (sqlite3 commit + metadata.yaml), so
-SIGINT/SIGTERM close the bag cleanly and even SIGKILL leaves it readable up to the last flush.
+at start-up. Bags are flushed every `flush_period_s` (sqlite3 commit or MCAP chunk, plus
+metadata.yaml), so SIGINT/SIGTERM close the bag cleanly and even SIGKILL leaves it readable up
+to the last flush (an unclosed MCAP bag needs `read_episode(path, recover=True)`).
 """
 import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -42,13 +44,13 @@ class RecorderConfig:
 
     Args:
         out_dir: folder receiving one bag directory per episode.
-        storage: 'sqlite3' (survives SIGKILL up to the last flush) or 'mcap' (readable only
-            after a clean stop).
+        storage: 'sqlite3' (readable as is after SIGKILL, up to the last flush) or 'mcap'
+            (after SIGKILL, salvaged up to the last flush by read_episode(..., recover=True)).
         bag_prefix: bag directory names are `<prefix>_<UTC time>_<index>`.
         auto_start: open an episode as soon as the node starts.
         task: task name stored in the episode metadata.
         seed: seed stored in the episode metadata (-1 = none).
-        flush_period_s: how often pending messages are committed and metadata.yaml refreshed.
+        flush_period_s: how often pending messages are made durable and metadata.yaml refreshed, s.
         record_depth: also record the depth image topic.
         camera_pose: camera optical frame in base_link, x y z (m) qx qy qz qw; all zeros = unknown.
         camera_frame: optical frame name stored with the extrinsics.
@@ -74,9 +76,8 @@ class RecorderConfig:
             raise ValueError(f'camera_pose needs 7 values (x y z qx qy qz qw), got {len(self.camera_pose)}')
 
 
-def camera_matrix(pose7) -> 'object | None':
+def camera_matrix(pose7) -> np.ndarray | None:
     """(4, 4) pose from x y z qx qy qz qw, or None when the pose is all zeros (unknown)."""
-    import numpy as np
     from scipy.spatial.transform import Rotation
     pose7 = np.asarray(pose7, float)
     if not np.any(pose7):

@@ -1,0 +1,88 @@
+"""referring_point_publisher: a planner stand-in and click-to-point relay.
+
+* With `point` set ([x, y, z] in `frame_id`), publishes it on /referring_point (once when
+  rate_hz is 0, after a subscriber has matched, else at rate_hz).
+* Always relays points clicked in RViz (/clicked_point, "Publish Point" tool) to
+  /referring_point; the clicked frame is kept, so policy_node must know it (extra_frames).
+"""
+from dataclasses import dataclass, field
+
+import rclpy
+from geometry_msgs.msg import PointStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from rev_msgs_py import qos, topics
+from rev_msgs_py.geometry import make_point_stamped
+from rev_ros.nodes.params import declare_from_dataclass, print_help, wants_help
+
+NAME = 'referring_point_publisher'
+
+
+@dataclass
+class ReferringPointPublisherConfig:
+    """Args:
+        point: [x, y, z] to publish, m; empty = relay clicked points only.
+        frame_id: frame of `point`.
+        rate_hz: 0 publishes once (after a subscriber matched); > 0 republishes at this rate.
+        clicked_topic: RViz's Publish Point topic.
+        output_topic: where referring points go.
+    """
+
+    point: list = field(default_factory=list)
+    frame_id: str = topics.BASE_FRAME
+    rate_hz: float = 0.0
+    clicked_topic: str = topics.CLICKED_POINT
+    output_topic: str = topics.REFERRING_POINT
+
+
+class ReferringPointPublisher(Node):
+    """Publishes a configured point and relays clicked points."""
+
+    def __init__(self):
+        super().__init__(NAME)
+        self.cfg = declare_from_dataclass(self, ReferringPointPublisherConfig(point=[]))
+        self.pub = self.create_publisher(PointStamped, self.cfg.output_topic, qos.COMMANDS)
+        self.create_subscription(PointStamped, self.cfg.clicked_topic, self._relay, qos.COMMANDS)
+        self.sent = False
+        if self.cfg.point and len(self.cfg.point) != 3:
+            self.get_logger().error(f'point must have 3 values, got {list(self.cfg.point)}: not publishing')
+        elif self.cfg.point:
+            period = 1.0 / self.cfg.rate_hz if self.cfg.rate_hz > 0 else 0.1
+            self.timer = self.create_timer(period, self._publish)
+
+    def _publish(self):
+        if self.cfg.rate_hz <= 0 and (self.sent or self.pub.get_subscription_count() == 0):
+            return
+        self.pub.publish(make_point_stamped(self.cfg.point, self.cfg.frame_id, self.get_clock().now().to_msg()))
+        if not self.sent:
+            self.get_logger().info(f'published referring point {list(self.cfg.point)} in {self.cfg.frame_id}')
+        self.sent = True
+
+    def _relay(self, msg: PointStamped):
+        self.pub.publish(msg)
+        p = msg.point
+        self.get_logger().info(f'relayed clicked point ({p.x:.3f}, {p.y:.3f}, {p.z:.3f}) in {msg.header.frame_id!r}')
+
+
+def main(args=None):
+    """Entry point of `ros2 run rev_ros referring_point_publisher`."""
+    if wants_help(args):
+        print_help(NAME, __doc__, ReferringPointPublisherConfig())
+        return 0
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ReferringPointPublisher()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,68 @@
+"""`rev record-demos` then `rev train` end to end (real sim, real bags, real rev_core training)."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from rev_ros.bags import load_episodes
+from rev_ros.cli.main import main
+
+TINY = """
+encoder: {image_size: 32, channels: [8, 8], proprio_hidden: 16, feature_dim: 32}
+global_head: {width: 32, layers: 1, heads: 2}
+local_head: {width: 32, layers: 1, heads: 2}
+slot_transformer: {width: 32, layers: 1, heads: 2}
+train: {batch_size: 4, warmup_steps: 1, log_every: 1, checkpoint_every: 1000}
+"""
+
+
+def rev(*args, timeout=120):
+    proc = subprocess.run([sys.executable, '-m', 'rev_ros.cli.main', *args], capture_output=True, text=True,
+                          timeout=timeout)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return proc.stdout + proc.stderr
+
+
+@pytest.mark.slow
+def test_record_then_train_then_resume(tmp_path):
+    from rev_core import checkpoint as ck
+    bags, ckpt = tmp_path / 'bags', tmp_path / 'ckpt'
+    out = rev('record-demos', '--task', 'lift', '--episodes', '2', '--out', str(bags), '--storage', 'sqlite3',
+              '--no-depth')
+    assert 'expert success rate on lift' in out
+    summary = json.loads((bags / 'summary.json').read_text())
+    assert summary['seeds'] == [0, 1] and set(summary['success']) == {'0', '1'}
+    episodes, errors = load_episodes(bags)
+    assert len(episodes) == len(summary['kept_bags']) >= 1 and not errors
+    assert episodes[0].depth is None and episodes[0].metadata['task'] == 'lift'
+    (bags / 'zz_broken').mkdir()
+    (bags / 'zz_broken' / 'metadata.yaml').write_text('not: [a bag')
+    (tmp_path / 'tiny.yaml').write_text(TINY)
+    out = rev('train', '--task', 'lift', '--bags', str(bags), '--out', str(ckpt), '--config',
+              str(tmp_path / 'tiny.yaml'), '--steps', '3', '--seed', '5')
+    assert 'skipping bag' in out and 'zz_broken' in out
+    model, cfg, normalizer = ck.load_model(ckpt)
+    assert (cfg.trajectory.n1, cfg.trajectory.n2, cfg.train.seed) == (16, 9, 5)
+    info = json.loads((ckpt / 'train_info.json').read_text())['runs'][0]
+    assert info['num_demos'] == len(episodes) and info['summary']['steps'] == 3
+    assert any('zz_broken' in bag for bag in info['skipped'])
+    assert (ckpt / 'TRAINING.md').read_text().count('## Run') == 1
+    rev('train', '--task', 'lift', '--bags', str(bags), '--out', str(ckpt), '--steps', '5', '--resume')
+    assert json.loads((ckpt / 'train_state.json').read_text())['step'] == 5
+    runs = json.loads((ckpt / 'train_info.json').read_text())['runs']
+    assert [r['summary']['trained_steps'] for r in runs] == [3, 2] and runs[1]['resume']
+    assert all(np.isfinite(r['summary']['last']['loss']) for r in runs)
+
+
+def test_train_refuses_unusable_input(tmp_path, capsys):
+    (tmp_path / 'bags').mkdir()
+    assert main(['train', '--task', 'lift', '--bags', str(tmp_path / 'bags'), '--out', str(tmp_path / 'c')]) == 2
+    assert 'no usable demonstrations' in capsys.readouterr().out
+    assert main(['train', '--task', 'lift', '--bags', str(tmp_path / 'nope'), '--out', str(tmp_path / 'c')]) == 2
+    assert 'no such directory' in capsys.readouterr().out
+    (tmp_path / 'c').mkdir()
+    (tmp_path / 'c' / 'train_state.json').write_text('{}')
+    assert main(['train', '--task', 'lift', '--bags', str(tmp_path / 'bags'), '--out', str(tmp_path / 'c')]) == 2
+    assert 'already holds a checkpoint' in capsys.readouterr().out

@@ -1,0 +1,100 @@
+"""In-process rollout: recording, chunking, referring points, step limits and speed."""
+import time
+
+import numpy as np
+import pytest
+
+from rev_ros.inprocess import ExpertController, SimObservation, run_episode
+from rev_ros.kinematics import PiperKinematics
+from rev_ros.servo import ArmServo, ServoConfig
+from sim_bridge.referring_points import episode_via_point, infeasible_points
+from sim_bridge.tasks import load_task
+from sim_bridge.world import SimWorld
+
+
+@pytest.fixture(scope='module')
+def servo():
+    return ArmServo(ServoConfig(rate_hz=240), PiperKinematics())
+
+
+@pytest.fixture(scope='module')
+def lift_world():
+    w = SimWorld(load_task('lift'))
+    yield w
+    w.close()
+
+
+@pytest.mark.slow
+def test_recorded_episode_holds_every_stream(lift_world, servo):
+    task = lift_world.task
+    r = run_episode(lift_world, ExpertController(lift_world), servo, 3, record=True)
+    log = r.log
+    duration = task.N * task.dt
+    assert r.steps == task.N and r.tcp_positions.shape == (task.N + 1, 3) and r.times.shape == (task.N + 1,)
+    assert np.allclose(np.diff(r.times), task.dt)
+    assert abs(len(log.joint_times) - duration * 120) <= 2
+    assert abs(len(log.image_times) - duration * 30) <= 2
+    assert log.rgb.shape[1:] == (128, 128, 3) and log.rgb.dtype == np.uint8
+    assert log.depth.shape == log.rgb.shape[:3]
+    assert log.q.shape == (len(log.joint_times), 6) and log.cmd.shape == (len(log.cmd_times), 7)
+    assert np.allclose(np.diff(log.image_times), 1 / 30)
+    assert log.camera.k.shape == (3, 3) and log.camera.base_T_camera.shape == (4, 4)
+    assert log.metadata['task'] == 'lift' and log.metadata['seed'] == 3
+    assert log.metadata['success'] == r.success
+    assert log.gripper.min() < 0.045  # closed on the cube
+    assert not np.array_equal(log.rgb[0], log.rgb[-1])  # the arm moved in the images
+
+
+@pytest.mark.slow
+def test_chunked_controller_gives_the_same_trajectory(lift_world, servo):
+    whole = run_episode(lift_world, ExpertController(lift_world), servo, 5, image_every_chunk=False)
+    seen = []
+    chunked = run_episode(lift_world, ExpertController(lift_world, chunk_steps=8), servo, 5,
+                          on_chunk=lambda chunk, obs: seen.append((len(chunk), obs)))
+    assert np.array_equal(whole.tcp_positions, chunked.tcp_positions)
+    assert len(seen) == int(np.ceil(lift_world.task.N / 8))
+    obs = seen[1][1]
+    assert isinstance(obs, SimObservation) and obs.rgb.shape == (128, 128, 3) and obs.q.shape == (6,)
+    assert np.isclose(obs.time_s, 8 * lift_world.task.dt)
+
+
+@pytest.mark.slow
+def test_referring_point_success_needs_the_point(servo):
+    world = SimWorld(load_task('lift-via'))
+    r = run_episode(world, ExpertController(world), servo, 2, image_every_chunk=False)
+    auto = (world.reset(2), episode_via_point(world, 2))[1]
+    on_path = r.tcp_positions[40]
+    hit = run_episode(world, ExpertController(world), servo, 2, referring_point=on_path, image_every_chunk=False)
+    far = run_episode(world, ExpertController(world), servo, 2, image_every_chunk=False,
+                      referring_point=infeasible_points(world.object_position())['out_of_reach'])
+    world.close()
+    assert r.min_distance_to_point is not None and auto[2] >= 0.05
+    assert hit.task_success and hit.success and hit.min_distance_to_point < 0.01
+    assert far.task_success and not far.success and far.min_distance_to_point > 1.0
+
+
+def test_max_steps_and_empty_controller(lift_world, servo):
+    short = run_episode(lift_world, ExpertController(lift_world), servo, 0, max_steps=10, image_every_chunk=False)
+    assert short.steps == 10 and not short.success
+
+    class Idle:
+        def reset(self, obs):
+            self.obs = obs
+
+        def next_chunk(self, obs):
+            return []
+
+    idle = Idle()
+    r = run_episode(lift_world, idle, servo, 0)
+    assert r.steps == 0 and idle.obs.rgb.shape == (128, 128, 3) and r.tcp_positions.shape == (1, 3)
+
+
+@pytest.mark.slow
+def test_expert_episode_is_fast(servo):
+    world = SimWorld(load_task('pick_place'))
+    t0 = time.perf_counter()
+    r = run_episode(world, ExpertController(world), servo, 7, image_every_chunk=False)
+    wall = time.perf_counter() - t0
+    world.close()
+    assert r.steps * world.task.dt > 5.0
+    assert wall < 3.0, f'{wall:.2f} s for a {r.steps * world.task.dt:.1f} s episode'
