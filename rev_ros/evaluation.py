@@ -59,11 +59,11 @@ def referring_point_for(setting: str, task, tcp, object_position, seed: int):
     if setting == 'plain':
         return None
     if setting == 'via':
-        return np.asarray(rp.via_point(task, np.random.default_rng(seed), tcp, object_position))
+        return np.asarray(rp.via_point(task, rp.via_rng(seed), tcp, object_position))
     if setting.startswith('ood_'):
         offset = float(setting.split('_')[1])
         return np.asarray(rp.ood_points(tcp, object_position, offsets=(offset,))[0])
-    infeasible = rp.infeasible_points()
+    infeasible = rp.infeasible_points(object_position)
     key = 'under_table' if setting == 'under_table' else 'out_of_reach'
     return np.asarray(infeasible[key])
 

@@ -34,15 +34,14 @@ def add_parser(sub):
 
 def sample_via_point(task_name: str, seed: int) -> tuple:
     """The planner stand-in: (via point (3,), initial object position (3,)) for this scene."""
-    from sim_bridge.referring_points import via_point
+    from sim_bridge.referring_points import episode_via_point
     from sim_bridge.tasks import load_task
     from sim_bridge.world import SimWorld
     task = load_task(task_name)
     world = SimWorld(task)
     try:
         world.reset(seed)
-        rng = np.random.default_rng(seed)
-        point = via_point(task, rng, world.tcp_pose()[:3], world.object_position())
+        point = episode_via_point(world, seed)
         return np.asarray(point, dtype=float), world.object_position().copy()
     finally:
         world.close()

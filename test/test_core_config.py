@@ -1,0 +1,53 @@
+"""RevConfig: YAML mirrors the dataclasses 1:1, validation, derived values."""
+import dataclasses
+from pathlib import Path
+
+import pytest
+import yaml
+
+from rev_core import config as C
+
+YAML = Path(__file__).resolve().parents[1] / 'config' / 'models' / 'rev.yaml'
+
+
+def _key_tree(d):
+    return {k: (_key_tree(v) if isinstance(v, dict) else None) for k, v in d.items()}
+
+
+def test_yaml_mirrors_dataclasses_one_to_one():
+    data = yaml.safe_load(YAML.read_text())
+    expected = {name: {f.name: None for f in dataclasses.fields(cls)} for name, cls in C.SECTIONS.items()}
+    expected['normalization'] = None
+    assert _key_tree(data) == expected
+
+
+def test_yaml_equals_defaults():
+    assert C.RevConfig.from_yaml(YAML) == C.RevConfig()
+
+
+def test_dict_round_trip_and_derived_lengths():
+    cfg = C.RevConfig.from_dict({'trajectory': {'n1': 10, 'n2': 8}})
+    assert cfg.trajectory.n == 9 * 7 + 1 and cfg.trajectory.n_segments == 9
+    assert C.RevConfig.from_dict(cfg.to_dict()) == cfg
+
+
+@pytest.mark.parametrize('bad', [
+    {'trajectory': {'n1': 2}},
+    {'global_head': {'width': 130, 'heads': 4}},
+    {'diffusion': {'ddim_steps': 200, 'train_steps': 100}},
+    {'diffusion': {'prediction': 'velocity'}},
+    {'recipe': {'workspace_min': [0, 0, 1], 'workspace_max': [1, 1, 0.5]}},
+    {'train': {'betas': [0.9]}},
+    {'encoder': {'nonsense': 1}},
+    {'unknown_section': {}},
+])
+def test_invalid_values_raise(bad):
+    with pytest.raises(ValueError):
+        C.RevConfig.from_dict(bad)
+
+
+def test_override_yaml_merges(tmp_path):
+    over = tmp_path / 'task.yaml'
+    over.write_text('trajectory: {n1: 20}\ntrain: {steps: 5}\n')
+    cfg = C.RevConfig.from_yaml(YAML, over)
+    assert cfg.trajectory.n1 == 20 and cfg.trajectory.n2 == 9 and cfg.train.steps == 5

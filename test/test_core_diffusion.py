@@ -1,0 +1,66 @@
+"""Noise schedule and DDIM inpainting exactness for M_GDH, M_LDH and M'_GDH."""
+import numpy as np
+import pytest
+import torch
+
+from rev_core.config import DiffusionConfig, GlobalHeadConfig
+from rev_core.diffusion import NoiseSchedule, ddim_sample, make_alphas_cumprod
+from rev_core.global_head import GlobalHead
+from rev_core.masks import gdh_mask, gdh_referring_mask, ldh_mask
+
+
+@pytest.mark.parametrize('schedule', ['squaredcos', 'linear'])
+def test_schedule_decreasing_in_unit_interval(schedule):
+    a = make_alphas_cumprod(100, schedule)
+    assert a.shape == (100,) and torch.all(a[1:] < a[:-1]) and 0 < a[-1] < a[0] < 1
+
+
+def test_ddim_timesteps_descend_to_zero():
+    ts = NoiseSchedule(DiffusionConfig(train_steps=100)).ddim_timesteps(10)
+    assert ts[0] == 99 and ts[-1] == 0 and len(ts) == 10 and ts == sorted(ts, reverse=True)
+
+
+def _random_head(n1):
+    torch.manual_seed(0)
+    head = GlobalHead(GlobalHeadConfig(width=32, layers=1, heads=4), n1, 16).eval()
+    feat = torch.randn(1, 16)
+    return head, feat
+
+
+MASKS = {
+    'gdh': lambda: gdh_mask(4, 12),
+    'ldh': lambda: ldh_mask(12),
+    'gdh_referring': lambda: gdh_referring_mask(4, 9, 12),
+}
+
+
+@pytest.mark.parametrize('context', ['clean', 'noised'])
+@pytest.mark.parametrize('prediction', ['sample', 'epsilon'])
+@pytest.mark.parametrize('which', sorted(MASKS))
+def test_inpainting_is_exact(which, prediction, context):
+    mask_np = MASKS[which]()
+    head, feat = _random_head(12)
+    rng = np.random.default_rng(1)
+    known = torch.as_tensor(rng.normal(size=(1, 12, 8)) * 0.7, dtype=torch.float32)
+    mask = torch.as_tensor(mask_np)[None].bool()
+    sched = NoiseSchedule(DiffusionConfig(train_steps=50, ddim_steps=6, prediction=prediction,
+                                          inpaint_context=context))
+
+    def denoise(z, t):
+        return head(z, mask, t, feat)
+    out = ddim_sample(denoise, sched, known, mask, 6, torch.Generator().manual_seed(3))
+    assert torch.equal(out[mask], known[mask])  # bit-exact
+    assert torch.all(torch.isfinite(out))
+    assert not torch.allclose(out[~mask], known[~mask])  # free entries are generated
+    if which == 'gdh_referring':
+        # translation of anchor 9 fixed, its rotation left free
+        assert torch.equal(out[0, 9, :3], known[0, 9, :3])
+        assert torch.all(out[0, 9, 3:7] != known[0, 9, 3:7])
+
+
+def test_add_noise_statistics():
+    sched = NoiseSchedule(DiffusionConfig(train_steps=100))
+    x0 = torch.ones(20000, 1)
+    t = torch.full((20000,), 99)
+    xt = sched.add_noise(x0, torch.randn_like(x0), t)
+    assert abs(float(xt.std()) - 1.0) < 0.05 and abs(float(xt.mean())) < 0.05

@@ -1,0 +1,87 @@
+"""Data recipe: 7th-order blend continuity, exact hit, TPP labels; dataset batches."""
+import numpy as np
+import pytest
+
+from rev_core import actions as A
+from rev_core.config import RecipeConfig
+from rev_core.dataset import TrainingSet, nearest_image
+from rev_core.recipe import apply_recipe, blend_point, smoothstep7
+from rev_core.synthetic import make_demos, tiny_config
+from rev_core.trajectory import anchors_of
+
+
+def test_smoothstep7_boundary_derivatives():
+    p = np.polynomial.Polynomial([0, 0, 0, 0, 35, -84, 70, -20])
+    u = np.linspace(0, 1, 11)
+    np.testing.assert_allclose(smoothstep7(u), p(u), atol=1e-12)
+    assert p(0) == 0 and p(1) == 1
+    for d in (1, 2, 3):
+        assert abs(p.deriv(d)(0)) < 1e-12 and abs(p.deriv(d)(1)) < 1e-9
+
+
+def _fd(x, i, d, h, side):
+    """d-th one-sided finite difference at index i (side=+1 forward, -1 backward) / h^d."""
+    pts = [x[i + side * n] for n in range(d + 1)]
+    return np.diff(np.array(pts[::side] if side > 0 else pts[::-1]), n=d, axis=0)[0] / h ** d
+
+
+def test_blend_continuity_through_jerk_and_exact_hit():
+    n, c, w = 20001, 10000, 5000  # fine grid: one-sided differences sit at u ~ 4e-4
+    h = 1.0 / (n - 1)
+    t = np.linspace(0, 1, n)
+    fine = np.zeros((n, 8))
+    fine[:, 0], fine[:, 1], fine[:, 2] = np.sin(3 * t), t ** 2, np.cos(2 * t)
+    point = np.array([0.9, 0.1, -0.2])
+    out = blend_point(fine, c, point, w)
+    np.testing.assert_array_equal(out[c, :3], point)  # hit exactly
+    np.testing.assert_array_equal(out[: c - w + 1], fine[: c - w + 1])  # untouched outside
+    np.testing.assert_array_equal(out[c + w:], fine[c + w:])
+    np.testing.assert_array_equal(out[:, 3:], fine[:, 3:])
+    # derivative scale of the displacement inside the window, per order
+    disp = out[:, :3] - fine[:, :3]
+    for d in (1, 2, 3):
+        inside = max(np.abs(_fd(disp, j, d, h, 1)).max() for j in range(c - w, c, w // 50))
+        for edge, side in ((c - w, 1), (c + w, -1)):
+            blended, orig = _fd(out[:, :3], edge, d, h, side), _fd(fine[:, :3], edge, d, h, side)
+            assert np.all(np.abs(blended - orig) < 0.01 * inside), (d, edge)
+
+
+def test_recipe_labels_are_future_anchor_slots():
+    rng = np.random.default_rng(0)
+    n1, n2 = 12, 6
+    cfg = RecipeConfig(perturb_prob=1.0, blend_half_window=8)
+    fine = np.tile(np.linspace(0, 1, (n1 - 1) * (n2 - 1) + 1)[:, None], (1, 8)) * 0.3
+    seen = set()
+    for _ in range(300):
+        out, i, k, point = apply_recipe(rng, fine, n1, n2, cfg)
+        assert 0 <= i <= n1 - 3 and i < k <= n1 - 2
+        np.testing.assert_array_equal(anchors_of(out, n1, n2)[k, :3], point)
+        assert np.all(point >= cfg.workspace_min) and np.all(point <= cfg.workspace_max)
+        np.testing.assert_array_equal(out[[0, -1]], fine[[0, -1]])
+        seen.add(i)
+    assert len(seen) > 3
+    assert apply_recipe(rng, fine, n1, n2, RecipeConfig(perturb_prob=0.0))[2] is None
+
+
+def test_training_batch_shapes_and_consistency():
+    cfg = tiny_config(n1=8, n2=5)
+    demos = make_demos(3, image_size=48, steps=50)
+    ds = TrainingSet(demos, cfg)
+    b = ds.sample_batch(np.random.default_rng(0), 64)
+    assert b[A.OBS_IMAGE].shape == (64, 3, 32, 32) and b[A.OBS_IMAGE].dtype.is_floating_point is False
+    assert b[A.ANCHORS].shape == (64, 8, 8) and b[A.SEGMENT].shape == (64, 5, 8)
+    has = b[A.HAS_REF]
+    assert has.any() and (~has).any()
+    assert bool((b[A.REF_SLOT][has] > b[A.SPLIT][has]).all())
+    idx = np.arange(64)[has.numpy()]
+    np.testing.assert_allclose(b[A.ANCHORS][idx, b[A.REF_SLOT][has], :3].numpy(),
+                               b[A.REF_POINT][has].numpy(), atol=1e-6)
+    seg_first = b[A.ANCHORS][np.arange(64), b[A.SEG_INDEX]]
+    np.testing.assert_allclose(b[A.SEGMENT][:, 0].numpy(), seg_first.numpy(), atol=1e-6)
+    np.testing.assert_allclose(b[A.OBS_PROPRIO].numpy(),
+                               b[A.ANCHORS][np.arange(64), b[A.SPLIT]].numpy(), atol=1e-6)
+
+
+def test_nearest_image():
+    np.testing.assert_array_equal(nearest_image(np.array([0.0, 1.0, 2.0]), np.array([0.4, 0.6, 5.0])),
+                                  [0, 1, 2])
