@@ -69,17 +69,14 @@ class NoiseSchedule:
         """Regression target of the heads for the configured prediction type."""
         return x0 if self.cfg.prediction == 'sample' else noise
 
-    def split_prediction(self, pred, x_t, t):
-        """(x0_hat, eps_hat) from a head output at step t (x0 clamped to clip_sample)."""
-        a = self._abar(t, x_t)
+    def split_prediction(self, pred: torch.Tensor, x_t: torch.Tensor, abar: float):
+        """(x0_hat, eps_hat) from a head output on x_t with signal rate abar (x0 clamped)."""
+        sa, sb = math.sqrt(abar), math.sqrt(1.0 - abar)
+        clip = self.cfg.clip_sample
         if self.cfg.prediction == 'sample':
-            x0 = pred.clamp(-self.cfg.clip_sample, self.cfg.clip_sample)
-            eps = (x_t - a.sqrt() * x0) / (1 - a).sqrt()
-        else:
-            x0 = ((x_t - (1 - a).sqrt() * pred) / a.sqrt()).clamp(-self.cfg.clip_sample,
-                                                                   self.cfg.clip_sample)
-            eps = pred
-        return x0, eps
+            x0 = pred.clamp(-clip, clip)
+            return x0, (x_t - sa * x0) / sb
+        return ((x_t - sb * pred) / sa).clamp(-clip, clip), pred
 
     def ddim_timesteps(self, steps: int) -> list[int]:
         """Descending train-step indices visited by a `steps`-step DDIM run (ends at 0)."""
@@ -132,11 +129,11 @@ def ddim_sample(denoise_fn: DenoiseFn, schedule: NoiseSchedule, known: torch.Ten
     mask = mask.bool()
     z = torch.randn(known.shape, generator=generator, dtype=known.dtype, device=known.device)
     ts = schedule.ddim_timesteps(steps)
-    abar = schedule.alphas_cumprod.to(known.dtype)
+    abar = schedule.alphas_cumprod.tolist()
     for n, t in enumerate(ts):
         t_b = torch.full((known.shape[0],), t, dtype=torch.long, device=known.device)
         z = inpaint(z, known, mask, schedule, t_b, context)
-        x0, eps = schedule.split_prediction(denoise_fn(z, t_b), z, t_b)
-        a_prev = abar[ts[n + 1]] if n + 1 < len(ts) else torch.tensor(1.0, dtype=known.dtype)
-        z = a_prev.sqrt() * x0 + (1 - a_prev).sqrt() * eps
+        x0, eps = schedule.split_prediction(denoise_fn(z, t_b), z, abar[t])
+        a_prev = abar[ts[n + 1]] if n + 1 < len(ts) else 1.0
+        z = math.sqrt(a_prev) * x0 + math.sqrt(1.0 - a_prev) * eps
     return torch.where(mask, known, z)

@@ -51,8 +51,8 @@ class ObservationEncoder(nn.Module):
         for n, c in enumerate(cfg.channels):
             stride = 2 if n < len(cfg.channels) - 1 else 1
             kernel = 5 if n == 0 else 3
-            layers += [nn.Conv2d(c_in, c, kernel, stride, kernel // 2), nn.GroupNorm(4 if c % 4 == 0 else 1, c),
-                       nn.SiLU()]
+            groups = 4 if c % 4 == 0 else 1
+            layers += [nn.Conv2d(c_in, c, kernel, stride, kernel // 2), nn.GroupNorm(groups, c), nn.SiLU()]
             c_in = c
         self.cnn = nn.Sequential(*layers)
         self.keypoints = SpatialSoftmax()

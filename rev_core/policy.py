@@ -161,7 +161,7 @@ class RevPolicy:
         if self.done:
             return self._hold_segment()
         timings = {}
-        with torch.no_grad():
+        with torch.inference_mode():
             feat = self._timed(timings, 'encode_ms', self._encode, obs)
             if self._tpp_due():
                 self.k = self._timed(timings, 'tpp_ms', self._predict_slot, feat)

@@ -89,7 +89,8 @@ class SlotTransformer(nn.Module):
         """
         slots = build_slots(history, split)  # (B, N1, 8)
         x = self.slot(slots) + self.pe(slot_pe_index(split, self.n1)) + self.token_type[:, 2:]
-        head = torch.stack([self.obs(obs_feature) + self.token_type[0, 0], self.point(point) + self.token_type[0, 1]], 1)
+        head = torch.stack([self.obs(obs_feature) + self.token_type[0, 0],
+                            self.point(point) + self.token_type[0, 1]], dim=1)  # (B, 2, W)
         h = self.norm(self.encoder(torch.cat([head, x], dim=1)))[:, 2:]  # (B, N1, W)
         logits = self.logit(h).squeeze(-1)
         return logits.masked_fill(~future_slot_mask(split, self.n1), float('-inf'))

@@ -135,7 +135,8 @@ def summarise(outcomes, sms_lambda: float):
             'task': task, 'setting': setting, 'method': method, 'episodes': len(group),
             'RePR': float(np.mean(reached)) if has_point else None,
             'SuR': float(np.mean(ok)),
-            'SmS': metrics.smoothness_score(paths, ok, sms_lambda),
+            'SmS': (float(np.mean([metrics.smoothness(p, sms_lambda) for p, k in zip(paths, ok) if k]))
+                    if ok.any() else None),
             'jerk': float(np.mean([metrics.rms_jerk(p, group[0].dt) for p in paths])),
             'mean_min_distance_m': float(np.mean(dist)) if has_point else None,
         })

@@ -51,3 +51,12 @@ def test_override_yaml_merges(tmp_path):
     over.write_text('trajectory: {n1: 20}\ntrain: {steps: 5}\n')
     cfg = C.RevConfig.from_yaml(YAML, over)
     assert cfg.trajectory.n1 == 20 and cfg.trajectory.n2 == 9 and cfg.train.steps == 5
+
+
+def test_rev_core_imports_no_ros_and_no_pybullet():
+    import subprocess
+    import sys
+    code = ('import sys, rev_core, rev_core.policy, rev_core.train, rev_core.metrics, rev_core.interpolation\n'
+            'bad = [m for m in sys.modules if m.split(".")[0] in ("rclpy", "pybullet")]\n'
+            'assert not bad, bad')
+    subprocess.run([sys.executable, '-c', code], check=True, cwd=Path(__file__).resolve().parents[1])

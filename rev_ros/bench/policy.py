@@ -1,0 +1,134 @@
+"""ReV policy: closed-loop step latency, model size and training throughput (CPU).
+
+Figures: wall and thread-CPU time of one `RevPolicy.step` (observation encoding + GDH +
+LDH at the chosen DDIM step count, batch 1; TPP only on the first step after a referring
+point, reported separately) as median / p99 in ms, per-stage medians, parameter count and
+float32 size, and training samples/s on synthetic arc demonstrations (128x128 images, as the
+simulator records). Without --checkpoint a freshly initialised default-config model is used.
+Targets: median < 25 ms, p99 < 50 ms.
+"""
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+TARGET_MEDIAN_MS, TARGET_P99_MS = 25.0, 50.0
+
+
+def add_arguments(parser) -> None:
+    """Options of `rev bench policy`."""
+    parser.add_argument('--checkpoint', default=None,
+                        help='checkpoint dir (default: a fresh model of the default config)')
+    parser.add_argument('--config', default=None,
+                        help='model YAML without --checkpoint (default config/models/rev.yaml)')
+    parser.add_argument('--steps', type=int, default=150, help='closed-loop steps timed')
+    parser.add_argument('--ddim-steps', type=int, default=None, help='DDIM steps (default: the config)')
+    parser.add_argument('--threads', type=int, default=2, help='torch threads')
+    parser.add_argument('--train-steps', type=int, default=20, help='training steps timed (0 skips)')
+    parser.add_argument('--demos', type=int, default=20, help='synthetic demonstrations for the training figure')
+
+
+def _stats(ms) -> dict:
+    ms = np.asarray(ms, dtype=float)
+    return {'median_ms': float(np.median(ms)), 'p99_ms': float(np.percentile(ms, 99)),
+            'max_ms': float(ms.max()), 'n': int(ms.size)}
+
+
+def _fresh(config_path):
+    from rev_core.config import RevConfig
+    from rev_core.dataset import TrainingSet
+    from rev_core.model import RevModel
+    from rev_core.synthetic import make_demos
+    from rev_ros.paths import config_path as shared_config
+    path = Path(config_path) if config_path else shared_config('models', 'rev.yaml')
+    cfg = RevConfig.from_yaml(path) if Path(path).is_file() else RevConfig()
+    norm = TrainingSet(make_demos(2, image_size=32), cfg).normalizer
+    torch.manual_seed(0)
+    return RevModel(cfg).eval(), cfg, norm
+
+
+def bench_latency(policy, steps: int) -> dict:
+    """Time `steps` closed-loop steps over repeated episodes with a referring point."""
+    from rev_core.policy import Observation
+    from rev_core.synthetic import make_demo
+    demo = make_demo(np.random.default_rng(0), image_size=128)
+    wall, cpu, first, stages = [], [], [], {}
+    for _ in range(2):  # warm-up
+        policy.reset(demo.tcp[0], demo.gripper[0])
+        policy.step(Observation(demo.images[0], demo.tcp[0], 0.0))
+    while len(wall) < steps:
+        policy.reset(demo.tcp[0], demo.gripper[0])
+        policy.set_referring_point(None)
+        policy.set_referring_point([0.32, 0.02, 0.28])
+        n = 0
+        while not policy.done and len(wall) < steps:
+            h = policy.history[-1]
+            obs = Observation(demo.images[min(n, len(demo.images) - 1)], h[:7], h[7])
+            c0, t0 = time.thread_time(), time.perf_counter()
+            seg = policy.step(obs)
+            dt, dc = 1e3 * (time.perf_counter() - t0), 1e3 * (time.thread_time() - c0)
+            (first if 'tpp_ms' in seg.timings else wall).append(dt)
+            if 'tpp_ms' not in seg.timings:
+                cpu.append(dc)
+                for key, value in seg.timings.items():
+                    stages.setdefault(key, []).append(value)
+            n += 1
+    return {'step': _stats(wall), 'step_cpu': _stats(cpu), 'step_with_tpp': _stats(first),
+            'stages_median_ms': {k: float(np.median(v)) for k, v in stages.items()}}
+
+
+def bench_training(cfg, steps: int, demos: int) -> dict:
+    """Training samples/s (sampling + forward + backward + AdamW + EMA) on synthetic demos."""
+    from rev_core.dataset import TrainingSet
+    from rev_core.model import LOSS_TOTAL, RevModel
+    from rev_core.synthetic import make_demos
+    from rev_core.train import Ema, make_optimizer
+    t0 = time.perf_counter()
+    data = TrainingSet(make_demos(demos, image_size=128, steps=140), cfg)
+    prep_s = time.perf_counter() - t0
+    model = RevModel(cfg).train()
+    ema, opt, rng = Ema(model, cfg.train.ema_decay), make_optimizer(model, cfg), np.random.default_rng(0)
+    times = []
+    for _ in range(steps + 2):
+        t = time.perf_counter()
+        loss = model.compute_loss(data.sample_batch(rng, cfg.train.batch_size))[LOSS_TOTAL]
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        ema.update(model)
+        times.append(time.perf_counter() - t)
+    step_s = float(np.median(times[2:]))
+    return {'batch_size': cfg.train.batch_size, 'step_median_s': step_s,
+            'samples_per_s': cfg.train.batch_size / step_s, 'preprocess_s_per_demo': prep_s / demos}
+
+
+def run(args) -> int:
+    """Entry of `rev bench policy`."""
+    from rev_core.policy import RevPolicy
+    torch.set_num_threads(args.threads)
+    if args.checkpoint:
+        policy = RevPolicy.from_checkpoint(args.checkpoint, ddim_steps=args.ddim_steps)
+    else:
+        model, cfg, norm = _fresh(args.config)
+        policy = RevPolicy(model, cfg, norm, ddim_steps=args.ddim_steps)
+    cfg = policy.cfg
+    params = sum(p.numel() for p in policy.model.parameters())
+    figures = {'checkpoint': args.checkpoint, 'threads': args.threads, 'ddim_steps': policy.ddim_steps,
+               'n1': cfg.trajectory.n1, 'n2': cfg.trajectory.n2, 'params': int(params),
+               'size_mb': params * 4 / 2 ** 20,
+               'params_by_part': {name: int(sum(p.numel() for p in getattr(policy.model, name).parameters()))
+                                  for name in ('encoder', 'gdh', 'ldh', 'tpp')}}
+    figures['latency'] = bench_latency(policy, args.steps)
+    if args.train_steps > 0:
+        torch.set_num_threads(cfg.train.num_threads)
+        figures['training'] = bench_training(cfg, args.train_steps, args.demos)
+        figures['training']['threads'] = cfg.train.num_threads
+    step = figures['latency']['step']
+    figures['meets_targets'] = step['median_ms'] < TARGET_MEDIAN_MS and step['p99_ms'] < TARGET_P99_MS
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(figures, indent=2))
+    print(json.dumps(figures, indent=2))
+    return 0

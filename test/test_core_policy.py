@@ -1,0 +1,106 @@
+"""RevPolicy behaviour on an untrained tiny model (the maths holds without training)."""
+import numpy as np
+import pytest
+import torch
+
+from rev_core.model import RevModel
+from rev_core.policy import Observation, RevPolicy
+from rev_core.synthetic import make_demos, tiny_config
+from rev_core.dataset import TrainingSet
+
+N1, N2 = 6, 5
+
+
+@pytest.fixture(scope='module')
+def parts():
+    cfg = tiny_config(n1=N1, n2=N2)
+    cfg.diffusion.ddim_steps = 3
+    demos = make_demos(2, image_size=32, steps=40)
+    torch.manual_seed(0)
+    return RevModel(cfg).eval(), cfg, TrainingSet(demos, cfg).normalizer, demos[0]
+
+
+def _policy(parts, **kw):
+    model, cfg, norm, demo = parts
+    pol = RevPolicy(model, cfg, norm, **kw)
+    pol.reset(demo.tcp[0], demo.gripper[0])
+    return pol, demo
+
+
+def _obs(pol, demo):
+    h = pol.history[-1]
+    return Observation(demo.images[0], h[:7], h[7])
+
+
+def test_history_grows_by_commanded_anchor_until_done(parts):
+    pol, demo = _policy(parts)
+    np.testing.assert_allclose(pol.history[0, :3], demo.tcp[0, :3])
+    for step in range(N1 - 1):
+        before = pol.history[-1].copy()
+        seg = pol.step(_obs(pol, demo))
+        assert seg.i == step and seg.poses.shape == (N2, 7) and seg.gripper.shape == (N2,)
+        assert len(pol.history) == step + 2
+        np.testing.assert_array_equal(seg.poses[0, :3], before[:3])  # continues exactly
+        np.testing.assert_array_equal(seg.poses[-1, :3], pol.history[-1, :3])
+        np.testing.assert_array_equal(seg.anchors[: step + 2, :3], pol.history[:, :3])
+        assert np.all(seg.poses[:, 6] >= 0) and set(np.unique(seg.gripper)) <= {0.0, 1.0}
+        assert {'encode_ms', 'gdh_ms', 'interp_ms', 'total_ms'} <= set(seg.timings)
+    assert pol.done
+    hold = pol.step(_obs(pol, demo))
+    assert np.all(hold.poses == hold.poses[0]) and len(pol.history) == N1
+
+
+def test_referring_point_is_on_the_commanded_trajectory(parts):
+    pol, demo = _policy(parts)
+    point = np.array([0.33, 0.02, 0.31])
+    pol.set_referring_point(point)
+    poses = []
+    while not pol.done:
+        seg = pol.step(_obs(pol, demo))
+        poses.append(seg.poses[:, :3])
+    assert pol.k is not None and 0 < pol.k < N1
+    dist = np.min(np.linalg.norm(np.concatenate(poses) - point, axis=1))
+    assert dist < 0.005 and dist == 0.0
+
+
+def test_tpp_once_per_point_and_reset_on_move(parts):
+    pol, demo = _policy(parts)
+    pol.set_referring_point([0.3, 0.0, 0.3])
+    pol.step(_obs(pol, demo))
+    pol.step(_obs(pol, demo))
+    assert pol.tpp_calls == 1 and len(pol.history) == 3
+    pol.set_referring_point([0.305, 0.0, 0.3])  # 5 mm: same point
+    pol.step(_obs(pol, demo))
+    assert pol.tpp_calls == 1 and len(pol.history) == 4
+    current = pol.history[-1].copy()
+    pol.set_referring_point([0.3, 0.1, 0.3])  # moved 10 cm: restart from the current pose
+    seg = pol.step(_obs(pol, demo))
+    assert pol.tpp_calls == 2 and len(pol.history) == 2 and seg.i == 0
+    np.testing.assert_allclose(pol.history[0, :3], current[:3])
+    pol.set_referring_point(None)
+    pol.step(_obs(pol, demo))
+    assert pol.k is None and pol.tpp_calls == 2 and len(pol.history) == 3
+
+
+def test_tpp_every_n_reruns(parts):
+    pol, demo = _policy(parts, tpp_every=2)
+    pol.set_referring_point([0.3, 0.0, 0.3])
+    for _ in range(N1 - 1):
+        pol.step(_obs(pol, demo))
+    assert pol.tpp_calls == 3  # steps 0, 2, 4
+
+
+@pytest.mark.parametrize('name', ['linear', 'cubic', 'min_snap'])
+def test_baseline_interpolators_hit_anchors(parts, name):
+    pol, demo = _policy(parts, interpolator=name)
+    seg = pol.step(_obs(pol, demo))
+    np.testing.assert_array_equal(seg.poses[-1, :3], pol.history[-1, :3])
+    np.testing.assert_array_equal(seg.poses[0, :3], pol.history[0, :3])
+
+
+def test_bad_arguments(parts):
+    model, cfg, norm, _ = parts
+    with pytest.raises(ValueError):
+        RevPolicy(model, cfg, norm, interpolator='spline9')
+    with pytest.raises(ValueError):
+        RevPolicy(model, cfg, norm, tpp_every=0)
