@@ -1,0 +1,55 @@
+"""`rev eval` on a couple of episodes writes a well-formed results table, and the harness's
+summary matches the paper's metric definitions on hand-made outcomes."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from rev_ros.evaluation import EpisodeOutcome, markdown_table, summarise
+from rev_ros.paths import checkpoint_path
+
+
+def _outcome(setting, success, dist, speed):
+    t = np.arange(31)[:, None]
+    path = np.hstack([speed * t, 0 * t, 0 * t]).astype(float)
+    return EpisodeOutcome('pick_place', setting, 'rev', 0, success, dist, path, 1 / 30)
+
+
+def test_summary_follows_the_paper_definitions():
+    outcomes = [_outcome('via', True, 0.01, 0.002), _outcome('via', False, 0.02, 0.002),
+                _outcome('via', True, 0.20, 0.002), _outcome('via', True, 0.04, 0.004)]
+    (row,) = summarise(outcomes, sms_lambda=0.01)
+    assert row['episodes'] == 4
+    assert row['RePR'] == pytest.approx(3 / 4)       # d <= 5 cm in three roll-outs
+    assert row['SuR'] == pytest.approx(2 / 4)        # ... and task success in two
+    # SmS averages exp(-J / lambda) over the two SuR roll-outs; J = mean step length.
+    assert row['SmS'] == pytest.approx(np.mean([np.exp(-0.002 / 0.01), np.exp(-0.004 / 0.01)]))
+    table = markdown_table([row])
+    assert '| pick_place | via | rev | 4 | 75% | 50% |' in table
+
+
+def test_plain_setting_has_no_repr():
+    (row,) = summarise([_outcome('plain', True, None, 0.001), _outcome('plain', False, None, 0.001)], 0.01)
+    assert row['RePR'] is None and row['SuR'] == pytest.approx(0.5)
+
+
+@pytest.mark.slow
+def test_rev_eval_cli_writes_table(tmp_path):
+    ckpt = checkpoint_path('pick_place')
+    out = tmp_path / 'eval'
+    run = subprocess.run([sys.executable, '-m', 'rev_ros.cli.main', 'eval', '--checkpoint', str(ckpt),
+                          '--episodes', '1', '--settings', 'via', 'plain', '--methods', 'rev', 'linear',
+                          '--out', str(out)], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    results = json.loads((out / 'results.json').read_text())
+    assert len(results['episodes']) == 4
+    assert {(r['setting'], r['method']) for r in results['rows']} == {
+        ('via', 'rev'), ('plain', 'rev'), ('via', 'linear'), ('plain', 'linear')}
+    lines = (out / 'results.md').read_text().strip().splitlines()
+    table = [line for line in lines if line.startswith('|')]
+    assert len(table) == 2 + 4
+    assert all(line.count('|') == table[0].count('|') for line in table)
+    via_rev = next(r for r in results['rows'] if r['setting'] == 'via' and r['method'] == 'rev')
+    assert via_rev['RePR'] == 1.0, 'exact inpainting of anchor k must bring the tcp within 5 cm'
