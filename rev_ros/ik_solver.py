@@ -250,3 +250,18 @@ class IkSolver:
             at_joint_limit=bool(np.any(q <= self.lower + tol) or np.any(q >= self.upper - tol)),
             near_singularity=bool(s_min < c.singular_threshold),
             iterations=iterations)
+
+
+def load_ik_config(path=None) -> IkConfig:
+    """Read config/ik_solver.yaml (or `path`) into an IkConfig; unknown keys are an error."""
+    import dataclasses
+
+    import yaml
+
+    from rev_ros.paths import config_path
+    with open(path or config_path('ik_solver.yaml'), encoding='utf-8') as f:
+        raw = yaml.safe_load(f) or {}
+    unknown = set(raw) - {f.name for f in dataclasses.fields(IkConfig)}
+    if unknown:
+        raise ValueError(f'unknown IkConfig keys in {path or "config/ik_solver.yaml"}: {sorted(unknown)}')
+    return IkConfig(**raw)

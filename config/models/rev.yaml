@@ -22,6 +22,7 @@ local_head:
   heads: 4
   ff_mult: 2
   dropout: 0.0
+  residual_scale: 10.0     # LDH denoises (segment - chord) * scale; 0 = the segment itself
 slot_transformer:
   width: 64
   layers: 2

@@ -109,10 +109,11 @@ def run(args) -> int:
     from rev_core.policy import RevPolicy
     torch.set_num_threads(args.threads)
     if args.checkpoint:
-        policy = RevPolicy.from_checkpoint(args.checkpoint, ddim_steps=args.ddim_steps)
+        policy = RevPolicy.from_checkpoint(args.checkpoint, ddim_steps=args.ddim_steps,
+                                           num_threads=args.threads)
     else:
         model, cfg, norm = _fresh(args.config)
-        policy = RevPolicy(model, cfg, norm, ddim_steps=args.ddim_steps)
+        policy = RevPolicy(model, cfg, norm, ddim_steps=args.ddim_steps, num_threads=args.threads)
     cfg = policy.cfg
     params = sum(p.numel() for p in policy.model.parameters())
     figures = {'checkpoint': args.checkpoint, 'threads': args.threads, 'ddim_steps': policy.ddim_steps,
