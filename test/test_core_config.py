@@ -56,7 +56,7 @@ def test_override_yaml_merges(tmp_path):
 def test_rev_core_imports_no_ros_and_no_pybullet():
     import subprocess
     import sys
-    code = ('import sys, rev_core, rev_core.policy, rev_core.train, rev_core.metrics, rev_core.interpolation\n'
+    code = ('import sys, rev_core, rev_core.policy, rev_core.train, rev_core.metrics\n'
             'bad = [m for m in sys.modules if m.split(".")[0] in ("rclpy", "pybullet")]\n'
             'assert not bad, bad')
     subprocess.run([sys.executable, '-c', code], check=True, cwd=Path(__file__).resolve().parents[1])

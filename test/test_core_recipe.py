@@ -1,6 +1,5 @@
 """Data recipe: 7th-order blend continuity, exact hit, TPP labels; dataset batches."""
 import numpy as np
-import pytest
 
 from rev_core import actions as A
 from rev_core.config import RecipeConfig

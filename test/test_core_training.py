@@ -54,7 +54,8 @@ def test_policy_reproduces_arc_and_passes_through_point(trained):
     ref = resample(demo.times, demo.tcp, demo.gripper, cfg.trajectory.n)[:, :3]
     assert traj.shape == ref.shape
     assert np.linalg.norm(traj[-1] - ref[-1]) < 0.025  # reaches the goal
-    assert np.max(np.linalg.norm(traj - ref, axis=1)) < 0.05  # follows the arc (a chord would be 0.12 m off mid-way)
+    # follows the arc (a straight chord would be 0.12 m off mid-way)
+    assert np.max(np.linalg.norm(traj - ref, axis=1)) < 0.05
     mid = len(traj) // 2
     chord = (traj[0] + traj[-1]) / 2
     assert traj[mid, 2] - chord[2] > 0.06  # the arc's lift (0.12 m) is reproduced

@@ -5,7 +5,7 @@ LDH at the chosen DDIM step count, batch 1; TPP only on the first step after a r
 point, reported separately) as median / p99 in ms, per-stage medians, parameter count and
 float32 size, and training samples/s on synthetic arc demonstrations (128x128 images, as the
 simulator records). Without --checkpoint a freshly initialised default-config model is used.
-Targets: median < 25 ms, p99 < 50 ms.
+Targets: median < 25 ms, p99 < 50 ms. Use --threads 2 to compare two intra-op threads.
 """
 import json
 import time
@@ -25,9 +25,12 @@ def add_arguments(parser) -> None:
                         help='model YAML without --checkpoint (default config/models/rev.yaml)')
     parser.add_argument('--steps', type=int, default=150, help='closed-loop steps timed')
     parser.add_argument('--ddim-steps', type=int, default=None, help='DDIM steps (default: the config)')
-    parser.add_argument('--threads', type=int, default=2, help='torch threads')
-    parser.add_argument('--train-steps', type=int, default=20, help='training steps timed (0 skips)')
-    parser.add_argument('--demos', type=int, default=20, help='synthetic demonstrations for the training figure')
+    parser.add_argument('--threads', type=int, default=1,
+                        help='torch threads (1 = the RevPolicy default; 2 suffers badly on a busy 2-core box)')
+    parser.add_argument('--train-steps', type=int, default=20,
+                        help='training steps timed (0 skips)')
+    parser.add_argument('--demos', type=int, default=20,
+                        help='synthetic demonstrations for the training figure')
 
 
 def _stats(ms) -> dict:
