@@ -87,11 +87,25 @@ def save_checkpoint(out_dir, cfg: RevConfig, normalizer: Normalizer, model, ema_
     save_weights(out / EMA_FILE, ema_model.state_dict())
 
 
+# Values that fields added after the first checkpoints take when a config.json lacks them,
+# so that those checkpoints load and behave exactly as they were trained.
+LEGACY_DEFAULTS = {'local_head': {'residual_scale': 0.0}}
+
+
+def with_legacy_defaults(data: dict) -> dict:
+    """Fill fields missing from an older config.json with their pre-field behaviour."""
+    data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in data.items()}
+    for section, values in LEGACY_DEFAULTS.items():
+        for key, value in values.items():
+            data.setdefault(section, {}).setdefault(key, value)
+    return data
+
+
 def load_config(ckpt_dir) -> RevConfig:
-    """RevConfig of a checkpoint directory."""
+    """RevConfig of a checkpoint directory (older configs via `with_legacy_defaults`)."""
     path = Path(ckpt_dir) / CONFIG_FILE
     try:
-        return RevConfig.from_dict(load_json(path))
+        return RevConfig.from_dict(with_legacy_defaults(load_json(path)))
     except (TypeError, ValueError) as exc:
         raise CheckpointError(f'invalid config in {path}: {exc}') from exc
 

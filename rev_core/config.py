@@ -108,7 +108,20 @@ class GlobalHeadConfig(TransformerConfig):
 
 @dataclass
 class LocalHeadConfig(TransformerConfig):
-    """LDH denoiser over the N2 fine actions of one segment (fields as `TransformerConfig`)."""
+    """LDH denoiser over the N2 fine actions of one segment (other fields as `TransformerConfig`).
+
+    Args:
+        residual_scale: the LDH denoises (segment - chord) * residual_scale, the chord being the
+            straight line between the two anchors in normalised space; 0 denoises the segment
+            itself. Residuals are mm-scale, so the scale brings them to unit order; the chord
+            makes the output smooth even where the regression is imperfect.
+    """
+
+    residual_scale: float = 10.0
+
+    def __post_init__(self):
+        super().__post_init__()
+        _check(self.residual_scale >= 0, 'residual_scale must be >= 0')
 
 
 @dataclass

@@ -27,7 +27,11 @@ def resize_images(images, size: int) -> torch.Tensor:
 
 
 class SpatialSoftmax(nn.Module):
-    """Feature maps (B, C, H, W) -> expected keypoint coordinates (B, 2C) in [-1, 1]."""
+    """Feature maps (B, C, H, W) -> expected keypoint coordinates (B, 2C) in [-1, 1].
+
+    The maps come out of GroupNorm + SiLU. (Raw maps with a learned temperature were tried:
+    on synthetic data that encoder ignored the image entirely after 1500 steps.)
+    """
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         b, c, h, w = x.shape

@@ -1,5 +1,4 @@
 """Global diffusion head (GDH): denoises the N1-anchor sequence (paper eq. 1)."""
-import torch
 from torch import nn
 
 from rev_core.actions import ACTION_DIM

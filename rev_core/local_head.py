@@ -7,6 +7,30 @@ from rev_core.config import LocalHeadConfig
 from rev_core.layers import SequenceDenoiser
 
 
+def chord(pair: torch.Tensor, n2: int) -> torch.Tensor:
+    """Straight line between the anchors of each pair.
+
+    Args:
+        pair: (B, 2, D) start and end.
+        n2: samples.
+
+    Returns:
+        (B, N2, D); row 0 equals pair[:, 0] and row N2-1 equals pair[:, 1] exactly.
+    """
+    u = torch.linspace(0.0, 1.0, n2, dtype=pair.dtype, device=pair.device)[None, :, None]  # (1, N2, 1)
+    return (1 - u) * pair[:, :1] + u * pair[:, 1:]
+
+
+def to_residual(segment: torch.Tensor, pair: torch.Tensor, scale: float) -> torch.Tensor:
+    """(B, N2, D) what the LDH denoises: (segment - chord) * scale, or the segment if scale == 0."""
+    return segment if scale == 0 else (segment - chord(pair, segment.shape[1])) * scale
+
+
+def from_residual(residual: torch.Tensor, pair: torch.Tensor, scale: float) -> torch.Tensor:
+    """Inverse of `to_residual`."""
+    return residual if scale == 0 else chord(pair, residual.shape[1]) + residual / scale
+
+
 class LocalHead(nn.Module):
     """f_LDH(A_i | O_i, a_i, a_{i+1}, i).
 

@@ -10,6 +10,7 @@
   anchor k) as inpainted context exactly as the sampler gives them (clean values + mask
   channel by default), so it learns to continue the history.
 * One LDH segment index is drawn uniformly per sample; both its end points are inpainted.
+  The LDH works on the residual from the anchors' chord (`LocalHeadConfig.residual_scale`).
 * L_CCE is over the future slots (> i) of the samples that have a referring action.
 """
 from __future__ import annotations
@@ -23,7 +24,7 @@ from rev_core.config import RevConfig
 from rev_core.diffusion import NoiseSchedule, inpaint
 from rev_core.encoder import ObservationEncoder
 from rev_core.global_head import GlobalHead
-from rev_core.local_head import LocalHead
+from rev_core.local_head import LocalHead, to_residual
 from rev_core.slot_transformer import SlotTransformer
 
 LOSS_TOTAL, LOSS_CCE, LOSS_GDH, LOSS_LDH = 'loss', 'cce', 'mse_gdh', 'mse_ldh'
@@ -103,7 +104,7 @@ class RevModel(nn.Module):
         seg, s = batch[A.SEGMENT], batch[A.SEG_INDEX]
         pair = torch.stack([anchors[torch.arange(b), s], anchors[torch.arange(b), s + 1]], 1)  # (B, 2, 8)
         seg_known = segment_mask(b, n2)
-        z, t, target = self._noisy(seg, seg_known)
+        z, t, target = self._noisy(to_residual(seg, pair, self.cfg.local_head.residual_scale), seg_known)
         mse_ldh = masked_mse(self.ldh(z, seg_known, t, seg_f, pair, s), target, seg_known)
         cce = self._tpp_loss(batch, obs_f)
         tc = self.cfg.train

@@ -31,6 +31,7 @@ from rev_core.checkpoint import load_model
 from rev_core.diffusion import ddim_sample
 from rev_core.encoder import resize_images
 from rev_core.interpolation import INTERPOLATORS
+from rev_core.local_head import from_residual, to_residual
 from rev_core.masks import gdh_mask, gdh_referring_mask, ldh_mask
 
 POINT_MOVE_TOLERANCE_M = 0.01
@@ -85,14 +86,19 @@ class RevPolicy:
         tpp_every: re-run TPP every n steps (None: once per referring point).
         interpolator: 'ldh' or a baseline of `rev_core.interpolation` ('linear', 'cubic', 'min_snap').
         seed: seed of the sampler noise.
+        num_threads: torch intra-op threads set on construction (None leaves torch's
+            setting alone). Default 1: batch-1 steps are many small ops, and on a busy 2-core
+            machine 2 threads gave p99 step times of seconds against ~35 ms with 1.
     """
 
     def __init__(self, model, cfg, normalizer, device='cpu', ddim_steps=None, tpp_every=None,
-                 interpolator=INTERPOLATOR_LDH, seed=0):
+                 interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1):
         if interpolator != INTERPOLATOR_LDH and interpolator not in INTERPOLATORS:
             raise ValueError(f'interpolator must be ldh or one of {sorted(INTERPOLATORS)}')
         if tpp_every is not None and tpp_every < 1:
             raise ValueError('tpp_every must be >= 1 or None')
+        if num_threads is not None:
+            torch.set_num_threads(num_threads)
         self.model, self.cfg, self.norm = model.to(device).eval(), cfg, normalizer
         self.device, self.interpolator, self.tpp_every = torch.device(device), interpolator, tpp_every
         self.ddim_steps = ddim_steps or cfg.diffusion.ddim_steps
@@ -105,10 +111,10 @@ class RevPolicy:
 
     @classmethod
     def from_checkpoint(cls, ckpt_dir, device='cpu', ddim_steps=None, tpp_every=None,
-                        interpolator=INTERPOLATOR_LDH, seed=0) -> 'RevPolicy':
+                        interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1) -> 'RevPolicy':
         """Load the EMA weights of a checkpoint directory (CheckpointError if unusable)."""
         model, cfg, normalizer = load_model(ckpt_dir, ema=True)
-        return cls(model, cfg, normalizer, device, ddim_steps, tpp_every, interpolator, seed)
+        return cls(model, cfg, normalizer, device, ddim_steps, tpp_every, interpolator, seed, num_threads)
 
     # ----------------------------------------------------------------- state
     @property
@@ -233,13 +239,13 @@ class RevPolicy:
         mask = ldh_mask(self.n2)
         m = self._tensor(mask)[None].bool()
         pair = self._tensor(self.norm.normalize(known[[0, -1]]))[None]  # (1, 2, 8)
-        seg = torch.tensor([i], device=self.device)
+        seg, scale = torch.tensor([i], device=self.device), self.cfg.local_head.residual_scale
+        known_z = to_residual(self._tensor(self.norm.normalize(known))[None], pair, scale)  # (1, N2, 8)
 
         def denoise(z, t):
             return self.model.ldh(z, m, t, feat, pair, seg)
-        z = ddim_sample(denoise, self.model.schedule, self._tensor(self.norm.normalize(known))[None],
-                        m, self.ddim_steps, self.generator)
-        return self._to_physical(z[0], known, mask)
+        z = ddim_sample(denoise, self.model.schedule, known_z, m, self.ddim_steps, self.generator)
+        return self._to_physical(from_residual(z, pair, scale)[0], known, mask)
 
     def _to_physical(self, z: torch.Tensor, known: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """Unnormalise, fix quaternions and gripper, then copy the known entries exactly."""

@@ -70,11 +70,10 @@ def test_resume_continues_from_saved_step(tmp_path):
 
 def test_config_without_new_fields_loads_with_legacy_behaviour(tmp_path):
     cfg = tiny_config()
-    cfg.encoder.raw_keypoints, cfg.local_head.residual_scale = False, 0.0
+    cfg.local_head.residual_scale = 0.0
     _save(tmp_path, cfg)
     data = json.loads((tmp_path / ck.CONFIG_FILE).read_text())
-    del data['encoder']['raw_keypoints'], data['local_head']['residual_scale']
+    del data['local_head']['residual_scale']
     (tmp_path / ck.CONFIG_FILE).write_text(json.dumps(data))
-    model, loaded, _ = ck.load_model(tmp_path)
-    assert loaded.encoder.raw_keypoints is False and loaded.local_head.residual_scale == 0.0
-    assert model.encoder.keypoints.log_beta is None
+    _, loaded, _ = ck.load_model(tmp_path)
+    assert loaded.local_head.residual_scale == 0.0 and loaded == cfg

@@ -64,3 +64,16 @@ def test_add_noise_statistics():
     t = torch.full((20000,), 99)
     xt = sched.add_noise(x0, torch.randn_like(x0), t)
     assert abs(float(xt.std()) - 1.0) < 0.05 and abs(float(xt.mean())) < 0.05
+
+
+def test_ldh_residual_round_trip_and_exact_chord_ends():
+    from rev_core.local_head import chord, from_residual, to_residual
+    pair = torch.randn(3, 2, 8)
+    line = chord(pair, 9)
+    assert torch.equal(line[:, 0], pair[:, 0]) and torch.equal(line[:, -1], pair[:, 1])
+    seg = torch.randn(3, 9, 8)
+    seg[:, 0], seg[:, -1] = pair[:, 0], pair[:, 1]
+    res = to_residual(seg, pair, 10.0)
+    assert torch.all(res[:, [0, -1]] == 0)
+    torch.testing.assert_close(from_residual(res, pair, 10.0), seg)
+    assert to_residual(seg, pair, 0.0) is seg

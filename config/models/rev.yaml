@@ -10,7 +10,6 @@ encoder:
   channels: [8, 16, 32, 32]   # conv widths; last = spatial-softmax keypoints
   proprio_hidden: 64
   feature_dim: 128
-  raw_keypoints: true  # last conv -> spatial softmax without norm, learned temperature
 global_head:
   width: 128
   layers: 2
