@@ -9,10 +9,8 @@ import sys
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -23,7 +21,7 @@ from rev_msgs_py.joint_state import build_joint_state, joint_positions
 from rev_msgs_py.status import make_status
 from rev_ros import robot
 from rev_ros.motion import MOTION_LIMITS_FILE
-from rev_ros.nodes.params import declare_from_dataclass, print_help, wants_help
+from rev_ros.nodes.params import declare_from_dataclass, run_node
 from rev_ros.servo import (REJECTED, STATUS_HOLDING, STATUS_OK, ArmServo, ServoConfig,
                            clamp_gripper)
 
@@ -188,21 +186,7 @@ def _measured_gripper(msg: JointState) -> float:
 
 def main(args=None):
     """Entry point of the `ik_node` executable."""
-    if wants_help(args if args is not None else sys.argv[1:]):
-        print_help(NODE_NAME, __doc__, IkNodeConfig())
-        return 0
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = IkNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(NODE_NAME, __doc__, IkNodeConfig(), IkNode, args)
 
 
 if __name__ == '__main__':

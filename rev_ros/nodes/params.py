@@ -53,3 +53,44 @@ def print_help(name: str, description: str, config) -> None:
     print('parameters (name: default):')
     for f in dataclasses.fields(config):
         print(f'  {f.name}: {getattr(config, f.name)!r}')
+
+
+def run_node(name: str, description: str, config, make_node, args=None, on_exit=None) -> int:
+    """The shared main() of the project's nodes: --help, init, spin, clean shutdown.
+
+    Args:
+        name: executable name (for --help).
+        description: the module docstring (for --help).
+        config: a default config dataclass instance (its fields are listed by --help).
+        make_node: callable () -> Node, called after rclpy.init.
+        args: command-line arguments (default sys.argv).
+        on_exit: optional callable(node) run before the node is destroyed (e.g. close a bag).
+
+    Returns:
+        0 after a normal or Ctrl-C shutdown, 1 when the node could not be constructed
+        (the reason, e.g. a missing checkpoint file, is printed).
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    if wants_help(args if args is not None else sys.argv[1:]):
+        print_help(name, description, config)
+        return 0
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = make_node()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as err:  # start-up failures end with a message, not a traceback
+        if node is not None:
+            raise
+        print(f'[{name}] start-up failed: {err}', flush=True)
+        return 1
+    finally:
+        if node is not None:
+            if on_exit is not None:
+                on_exit(node)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -15,11 +15,9 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped, PoseStamped
 from nav_msgs.msg import Path
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import Float64
@@ -33,7 +31,7 @@ from rev_msgs_py.image import to_rgb
 from rev_msgs_py.joint_state import joint_positions
 from rev_msgs_py.status import make_status
 from rev_ros import robot
-from rev_ros.nodes.params import declare_from_dataclass, print_help, wants_help
+from rev_ros.nodes.params import declare_from_dataclass, run_node
 from rev_ros.paths import checkpoint_path
 
 NAME = 'policy_node'
@@ -411,27 +409,8 @@ class PolicyNode(Node):
 
 
 def main(args=None):
-    """Entry point of `ros2 run rev_ros policy_node`."""
-    if wants_help(args):
-        print_help(NAME, __doc__, PolicyNodeConfig())
-        return 0
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PolicyNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception as err:  # a missing/corrupt checkpoint ends start-up with a clear message
-        if node is None:
-            print(f'[policy_node] start-up failed: {err}', flush=True)
-            return 1
-        raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """Entry point of `ros2 run rev_ros policy_node` (exit code 1 when the checkpoint is unusable)."""
+    return run_node(NAME, __doc__, PolicyNodeConfig(), PolicyNode, args)
 
 
 if __name__ == '__main__':

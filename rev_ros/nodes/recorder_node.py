@@ -15,8 +15,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_srvs.srv import SetBool, Trigger
@@ -25,7 +23,7 @@ from rev_msgs_py import qos, topics
 from rev_ros.bags import layout
 from rev_ros.bags.bag_writer import BagWriter
 from rev_ros.bags.write import camera_json
-from rev_ros.nodes.params import declare_from_dataclass, print_help, wants_help
+from rev_ros.nodes.params import declare_from_dataclass, run_node
 
 NODE_NAME = 'recorder_node'
 # (subscribed topic, bag topic, message class, QoS profile)
@@ -217,23 +215,8 @@ class RecorderNode(Node):
 
 def main(args=None):
     """Entry point of `ros2 run rev_ros recorder_node`."""
-    if wants_help(args):
-        print_help(NODE_NAME, __doc__, RecorderConfig())
-        return 0
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = RecorderNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.shutdown()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(NODE_NAME, __doc__, RecorderConfig(), RecorderNode, args, on_exit=lambda n: n.shutdown())
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

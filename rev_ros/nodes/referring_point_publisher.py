@@ -7,14 +7,12 @@
 """
 from dataclasses import dataclass, field
 
-import rclpy
 from geometry_msgs.msg import PointStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from rev_msgs_py import qos, topics
 from rev_msgs_py.geometry import make_point_stamped
-from rev_ros.nodes.params import declare_from_dataclass, print_help, wants_help
+from rev_ros.nodes.params import declare_from_dataclass, run_node
 
 NAME = 'referring_point_publisher'
 
@@ -67,21 +65,7 @@ class ReferringPointPublisher(Node):
 
 def main(args=None):
     """Entry point of `ros2 run rev_ros referring_point_publisher`."""
-    if wants_help(args):
-        print_help(NAME, __doc__, ReferringPointPublisherConfig())
-        return 0
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ReferringPointPublisher()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(NAME, __doc__, ReferringPointPublisherConfig(), ReferringPointPublisher, args)
 
 
 if __name__ == '__main__':
