@@ -17,6 +17,16 @@ def _policy_args(checkpoint, method: str) -> list:
     return args
 
 
+def resample(samples, dt: float) -> np.ndarray:
+    """(time_s, xyz) samples -> (T, 3) positions on a regular grid of period dt (linear)."""
+    if len(samples) < 2:
+        return np.array([p for _, p in samples]).reshape(-1, 3)
+    t = np.array([s for s, _ in samples]) - samples[0][0]
+    xyz = np.array([p for _, p in samples])
+    grid = np.arange(0.0, t[-1] + 1e-9, dt)
+    return np.stack([np.interp(grid, t, xyz[:, j]) for j in range(3)], axis=1)
+
+
 def run_ros_episode(task_name: str, seed: int, checkpoint, method: str, point, timeout_s: float = 60.0):
     """One episode through the nodes; returns (task_success, tcp_path (T, 3))."""
     import rclpy
@@ -38,7 +48,7 @@ def run_ros_episode(task_name: str, seed: int, checkpoint, method: str, point, t
                 procs.start(name, module, ros_args[name])
             _run_episode(args, observer, executor, procs, point)
         success = str(observer.task_status.get('success_so_far', 'False')).lower() == 'true'
-        return success, observer.tcp_path()
+        return success, resample(observer.tcp, 1.0 / 30.0)
     finally:
         executor.shutdown()
         observer.destroy_node()

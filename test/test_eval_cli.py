@@ -53,3 +53,11 @@ def test_rev_eval_cli_writes_table(tmp_path):
     assert all(line.count('|') == table[0].count('|') for line in table)
     via_rev = next(r for r in results['rows'] if r['setting'] == 'via' and r['method'] == 'rev')
     assert via_rev['RePR'] == 1.0, 'exact inpainting of anchor k must bring the tcp within 5 cm'
+
+
+def test_ros_path_resamples_to_the_control_rate():
+    from rev_ros.ros_evaluation import resample
+    samples = [(10.0 + 0.005 * i, np.array([0.001 * i, 0.0, 0.2])) for i in range(201)]  # 200 Hz, 1 s
+    path = resample(samples, 1 / 30)
+    assert path.shape == (31, 3)
+    assert np.allclose(path[:, 0], 0.2 * np.arange(31) / 30, atol=1e-9)
