@@ -24,11 +24,18 @@ setup_venv() {
   if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
     return 0
   fi
-  echo "[bootstrap] installing pinned dependencies (requirements.txt)"
-  "$VENV/bin/python" -m pip install --disable-pip-version-check -q --upgrade pip
-  "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r requirements.txt
-  "$VENV/bin/python" -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
+  local log="$VENV/install.log"
+  echo "[bootstrap] installing pinned dependencies (requirements.txt); log in $log"
+  if ! { "$VENV/bin/python" -m pip install --disable-pip-version-check --upgrade pip \
+         && "$VENV/bin/python" -m pip install --disable-pip-version-check -r requirements.txt \
+         && "$VENV/bin/python" -m pip install --disable-pip-version-check --no-deps --no-build-isolation -e .; \
+       } > "$log" 2>&1; then
+    tail -n 30 "$log"
+    echo "[bootstrap] installation failed; see $log" >&2
+    exit 1
+  fi
   echo "$want" > "$stamp"
+  echo "[bootstrap] environment ready"
 }
 
 cmd="${1:-demo}"
