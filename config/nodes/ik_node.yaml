@@ -16,3 +16,5 @@ ik_node:
     workspace_max: [0.7, 0.7, 0.75]       # m
     reach_radius_m: 0.75                  # m from the shoulder; farther -> 'unreachable'
     resync_threshold_rad: 0.1             # holding and measured this far off -> restart there
+    precise_timing: true                  # command cycle on its own deadline-driven thread
+    spin_margin_s: 0.0005                 # busy-wait before each deadline, s

@@ -6,6 +6,8 @@ and `/joint_states`; publishes `joint_ctrl_single` (JointState joint1..joint6 + 
 and at `status_rate_hz`. All the logic lives in rev_ros.servo.ArmServo; this is the ROS adapter.
 """
 import sys
+import threading
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,6 +53,10 @@ class IkNodeConfig:
         reach_radius_m: targets farther from the shoulder are reported unreachable.
         resync_threshold_rad: while holding, a measured joint farther than this from the command
             (e.g. after a simulator reset) restarts the servo from the measured joints.
+        precise_timing: run the command cycle on its own thread against absolute deadlines
+            (sleep, then a short spin for the last `spin_margin_s`) instead of an rclpy timer,
+            whose period jitter in Python is several ms.
+        spin_margin_s: busy-wait margin before each deadline, s.
     """
 
     target_topic: str = topics.TARGET_POSE
@@ -67,6 +73,8 @@ class IkNodeConfig:
     workspace_max: tuple = ServoConfig.workspace_max
     reach_radius_m: float = ServoConfig.reach_radius_m
     resync_threshold_rad: float = 0.1
+    precise_timing: bool = True
+    spin_margin_s: float = 0.0005
 
     def servo_config(self) -> ServoConfig:
         """The ServoConfig these parameters describe."""
@@ -95,7 +103,11 @@ class IkNode(Node):
         self.create_subscription(Float64, self.cfg.gripper_topic, self.on_gripper, qos.COMMANDS)
         self.create_subscription(JointState, self.cfg.joint_states_topic, self.on_joint_state,
                                  qos.STATE)
-        self.timer = self.create_timer(1.0 / self.cfg.rate_hz, self.on_timer)
+        self.lock = threading.Lock()
+        if self.cfg.precise_timing:
+            self.loop = CommandLoop(self._locked_cycle, 1.0 / self.cfg.rate_hz, self.cfg.spin_margin_s)
+        else:
+            self.timer = self.create_timer(1.0 / self.cfg.rate_hz, self._locked_cycle)
         self.get_logger().info(
             f'servoing {self.cfg.target_topic} -> {self.cfg.command_topic} at {self.cfg.rate_hz} Hz; '
             f'waiting for {self.cfg.joint_states_topic}')
@@ -106,8 +118,22 @@ class IkNode(Node):
     def _warn(self, text: str) -> None:
         self.get_logger().warning(text, throttle_duration_sec=WARN_THROTTLE_S)
 
+    def _locked_cycle(self) -> None:
+        with self.lock:
+            self.on_timer()
+
+    def destroy_node(self):
+        """Stop the command thread, then destroy the node."""
+        if getattr(self, 'loop', None) is not None:
+            self.loop.stop()
+        return super().destroy_node()
+
     def on_joint_state(self, msg: JointState) -> None:
         """Keep the measured joints; the first message starts the servo there."""
+        with self.lock:
+            self._on_joint_state(msg)
+
+    def _on_joint_state(self, msg: JointState) -> None:
         try:
             q = joint_positions(msg, robot.ARM_JOINTS)
         except MessageError as err:
@@ -131,6 +157,10 @@ class IkNode(Node):
 
     def on_target(self, msg: PoseStamped) -> None:
         """Hand a tcp target to the servo (it validates); warn on rejection."""
+        with self.lock:
+            self._on_target(msg)
+
+    def _on_target(self, msg: PoseStamped) -> None:
         p, o = msg.pose.position, msg.pose.orientation
         verdict = self.servo.set_target((p.x, p.y, p.z), (o.x, o.y, o.z, o.w), self._now(),
                                         msg.header.frame_id)
@@ -172,6 +202,42 @@ class IkNode(Node):
                           rotation_error_rad=ik.rotation_error_rad, iterations=ik.iterations)
         message = f'{cmd.status}: {cmd.status_message}' if cmd.status_message else cmd.status
         self.status_pub.publish(make_status(NODE_NAME, level, message, values))
+
+
+class CommandLoop:
+    """Calls `cycle()` every `period_s` against absolute deadlines on a daemon thread.
+
+    Sleeping until `margin_s` before each deadline and spinning the rest keeps the period
+    deviation well under a millisecond on an idle core; a cycle that overruns is followed by
+    the next deadline on the original grid (no catch-up burst).
+    """
+
+    def __init__(self, cycle, period_s: float, margin_s: float):
+        self.cycle, self.period, self.margin = cycle, period_s, margin_s
+        self.running = True
+        self.thread = threading.Thread(target=self._run, daemon=True, name='ik_command_loop')
+        self.thread.start()
+
+    def _run(self) -> None:
+        deadline = time.perf_counter() + self.period
+        while self.running:
+            remaining = deadline - time.perf_counter()
+            if remaining > self.margin:
+                time.sleep(remaining - self.margin)
+            while time.perf_counter() < deadline:
+                pass
+            if not self.running:
+                return
+            self.cycle()
+            deadline += self.period
+            now = time.perf_counter()
+            if now > deadline:  # overrun: skip to the next slot on the grid
+                deadline += self.period * np.ceil((now - deadline) / self.period)
+
+    def stop(self) -> None:
+        """Stop after the current cycle."""
+        self.running = False
+        self.thread.join(timeout=1.0)
 
 
 def _measured_gripper(msg: JointState) -> float:
