@@ -1,0 +1,7 @@
+# lift override of config/models/rev.yaml (merged on top by `rev train --config-overrides`):
+# the encoder sees the full 128x128 camera frame (no down-sizing), so the 4 cm cube covers
+# about 5x5 px and the spatial-softmax keypoint maps are 16x16 instead of 8x8.
+encoder:
+  image_size: 128
+train:
+  steps: 6000
