@@ -1,5 +1,5 @@
-"""Every per-task override in config/models/ merges into a valid RevConfig, and the bundled
-checkpoint was trained with the pick_place override."""
+"""Every per-task override in config/models/ merges into a valid RevConfig, and each bundled
+checkpoint was trained with its task's override."""
 import json
 from pathlib import Path
 
@@ -20,9 +20,17 @@ def test_override_merges_into_a_valid_config(override: Path):
             assert getattr(getattr(cfg, section), key) == value, f'{section}.{key}'
 
 
-def test_bundled_checkpoint_matches_the_pick_place_override():
-    saved = json.loads((checkpoint_path('pick_place') / 'config.json').read_text())
-    override = yaml.safe_load(config_path('models', 'pick_place.yaml').read_text())
+BUNDLED = sorted(p.parent.name for p in checkpoint_path().glob('*/config.json'))
+
+
+def test_pick_place_checkpoint_is_bundled():
+    assert 'pick_place' in BUNDLED
+
+
+@pytest.mark.parametrize('task', BUNDLED)
+def test_bundled_checkpoint_matches_its_task_override(task):
+    saved = json.loads((checkpoint_path(task) / 'config.json').read_text())
+    override = yaml.safe_load(config_path('models', f'{task}.yaml').read_text())
     for section, values in override.items():
         for key, value in values.items():
             assert saved[section][key] == value, f'{section}.{key}'
