@@ -19,6 +19,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
+from helpers.processes import stop_processes
 from rev_msgs_py import qos, topics
 from rev_msgs_py.geometry import pose_to_pose_stamped
 from rev_msgs_py.joint_state import build_joint_state, joint_positions
@@ -128,12 +129,7 @@ def system():
         yield robot_side, proc
     finally:
         robot_side.close()
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_processes(proc)
 
 
 def _wait_for_commands(robot_side, proc):
@@ -255,14 +251,7 @@ def sim_system():
         yield observer, procs
     finally:
         observer.close()
-        for proc in procs:
-            proc.terminate()
-        for proc in procs:
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        stop_processes(*procs)
 
 
 def test_square_tracking_in_simulation(sim_system):

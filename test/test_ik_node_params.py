@@ -4,11 +4,11 @@ import os
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 import yaml
 
+from helpers.processes import assert_help_runs
 from rev_msgs_py.joint_state import build_joint_state
 from rev_ros.nodes.ik_node import NODE_NAME, IkNodeConfig, _measured_gripper
 from rev_ros.paths import config_path
@@ -42,14 +42,7 @@ def test_servo_config_follows_node_config():
 
 
 def test_help_exits_zero_without_ros():
-    env = dict(os.environ, ROS_DOMAIN_ID='250')  # an invalid domain: rclpy.init would fail
-    for cmd in ([sys.executable, '-m', 'rev_ros.nodes.ik_node', '--help'],
-                [str(Path(sys.executable).parent / 'ik_node'), '-h']):
-        if not Path(cmd[0]).exists():
-            continue
-        out = subprocess.run(cmd, capture_output=True, text=True, timeout=60, env=env)
-        assert out.returncode == 0, out.stderr
-        assert 'target_timeout_s' in out.stdout and 'joint_ctrl_single' in out.stdout
+    assert_help_runs('rev_ros.nodes.ik_node', 'ik_node', ['target_timeout_s', 'joint_ctrl_single'])
 
 
 @pytest.mark.ros

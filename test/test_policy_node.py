@@ -16,6 +16,7 @@ from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import PointStamped, PoseStamped  # noqa: E402
 from sensor_msgs.msg import Image, JointState  # noqa: E402
 
+from helpers.processes import stop_processes  # noqa: E402
 from rev_msgs_py import qos, topics  # noqa: E402
 from rev_msgs_py.geometry import make_point_stamped  # noqa: E402
 from rev_msgs_py.image import numpy_to_image  # noqa: E402
@@ -101,11 +102,7 @@ def policy_process():
     yield proc, fake
     fake.node.destroy_node()
     rclpy.try_shutdown()
-    proc.terminate()
-    try:
-        proc.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
+    stop_processes(proc)
 
 
 def test_streams_targets_and_rejects_bad_input(policy_process):

@@ -1,14 +1,11 @@
 """recorder_node configuration: YAML mirrors RecorderConfig, --help needs no ROS, bad values are refused."""
 import dataclasses
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
+from helpers.processes import assert_help_runs
 from rev_ros.nodes.recorder_node import NODE_NAME, RecorderConfig, camera_matrix
 from rev_ros.paths import config_path
 
@@ -29,14 +26,7 @@ def test_yaml_mirrors_dataclass_one_to_one():
 
 
 def test_help_exits_zero_without_ros():
-    env = dict(os.environ, ROS_DOMAIN_ID='250')  # an invalid domain: rclpy.init would fail
-    for cmd in ([sys.executable, '-m', 'rev_ros.nodes.recorder_node', '--help'],
-                [str(Path(sys.executable).parent / 'recorder_node'), '-h']):
-        if not Path(cmd[0]).exists():
-            continue
-        out = subprocess.run(cmd, capture_output=True, text=True, timeout=60, env=env)
-        assert out.returncode == 0, out.stderr
-        assert 'flush_period_s' in out.stdout and 'start_episode' in out.stdout
+    assert_help_runs('rev_ros.nodes.recorder_node', 'recorder_node', ['flush_period_s', 'start_episode'])
 
 
 def test_bad_values_are_refused():

@@ -11,6 +11,7 @@ rclpy = pytest.importorskip('rclpy')
 from sensor_msgs.msg import Image, JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
+from helpers.processes import stop_processes  # noqa: E402
 from rev_msgs_py import qos  # noqa: E402
 from sim_bridge.world import SimWorld  # noqa: E402
 from sim_bridge.tasks import load_task  # noqa: E402
@@ -38,11 +39,7 @@ def bridge():
     yield proc, node
     node.destroy_node()
     rclpy.try_shutdown()
-    proc.terminate()
-    try:
-        proc.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
+    stop_processes(proc)
 
 
 class Collector:

@@ -65,12 +65,16 @@ def _spin_until(executor, condition, timeout_s: float, procs, what: str):
         executor.spin_once(timeout_sec=0.05)
 
 
+def _spin_for(executor, seconds: float) -> None:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+
+
 def _run_episode(args, observer, executor, procs, point):
     _spin_until(executor, observer.inputs_ready, 90.0, procs, 'camera, policy and task status')
     observer.call(observer.sim_reset, executor)
-    settle = time.monotonic() + 0.5
-    while time.monotonic() < settle:
-        executor.spin_once(timeout_sec=0.05)
+    _spin_for(executor, 0.5)
     observer.recording = True
     observer.call(observer.policy_reset, executor)
     start = time.monotonic()
@@ -87,9 +91,7 @@ def _run_episode(args, observer, executor, procs, point):
         return published and observer.policy_status.get('state') == 'done'
 
     _spin_until(executor, finished, args.timeout, procs, 'the policy to finish the episode')
-    settle = time.monotonic() + 1.5
-    while time.monotonic() < settle:
-        executor.spin_once(timeout_sec=0.05)
+    _spin_for(executor, 1.5)  # let the arm settle and the last task status arrive
     observer.recording = False
     return time.monotonic() - start
 
