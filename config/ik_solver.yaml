@@ -1,5 +1,5 @@
-# Damped-least-squares IK settings (mirrors rev_ros.ik_solver.IkConfig field for field;
-# load with rev_ros.ik_solver.load_ik_config()).
+# Damped-least-squares IK settings (mirrors rev_ros.arm.ik_solver.IkConfig field for field;
+# load with rev_ros.arm.ik_solver.load_ik_config()).
 position_weight: 1.0
 orientation_weight: 0.2
 fallback_orientation_weight: 0.02

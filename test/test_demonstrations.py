@@ -4,8 +4,8 @@ import pytest
 from helpers.synthetic_episode import synthetic_log
 
 from rev_ros.bags import read_episode, write_episode
-from rev_ros.demonstrations import continuous_quaternions, demonstration_from_episode, held_values
-from rev_ros.kinematics import PiperKinematics
+from rev_ros.bags.demonstrations import continuous_quaternions, demonstration_from_episode, held_values
+from rev_ros.arm.kinematics import PiperKinematics
 
 
 @pytest.fixture(scope='module')
@@ -87,7 +87,7 @@ def test_too_short_episode_is_rejected(kin):
 
 
 def test_from_bags_skips_other_tasks_failed_and_broken(tmp_path, kin):
-    from rev_ros.demonstrations import demonstrations_from_bags
+    from rev_ros.bags.demonstrations import demonstrations_from_bags
     for name, meta in (('a_ok', {'task': 'lift', 'success': True}), ('b_push', {'task': 'push', 'success': True}),
                        ('c_failed', {'task': 'lift', 'success': False}), ('d_via', {'task': 'lift-via'}),
                        ('e_unknown', {})):

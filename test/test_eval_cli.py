@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from rev_ros.evaluation import EpisodeOutcome, markdown_table, summarise
+from rev_ros.evaluation.harness import EpisodeOutcome, markdown_table, summarise
 from rev_ros.paths import checkpoint_path
 
 
@@ -56,7 +56,7 @@ def test_rev_eval_cli_writes_table(tmp_path):
 
 
 def test_ros_path_resamples_to_the_control_rate():
-    from rev_ros.ros_evaluation import resample
+    from rev_ros.evaluation.through_nodes import resample
     samples = [(10.0 + 0.005 * i, np.array([0.001 * i, 0.0, 0.2])) for i in range(201)]  # 200 Hz, 1 s
     path = resample(samples, 1 / 30)
     assert path.shape == (31, 3)

@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from rev_ros.inprocess import ExpertController, run_episode
-from rev_ros.kinematics import PiperKinematics
-from rev_ros.servo import ArmServo, ServoConfig
+from rev_ros.rollout.inprocess import ExpertController, run_episode
+from rev_ros.arm.kinematics import PiperKinematics
+from rev_ros.arm.servo import ArmServo, ServoConfig
 from sim_bridge.expert import ScriptedExpert, tool_rotation
 from sim_bridge.tasks import load_task
 from sim_bridge.world import SimWorld

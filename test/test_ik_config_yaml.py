@@ -3,7 +3,7 @@ import dataclasses
 
 import pytest
 
-from rev_ros.ik_solver import IkConfig, load_ik_config
+from rev_ros.arm.ik_solver import IkConfig, load_ik_config
 
 
 def test_yaml_equals_dataclass_defaults():

@@ -24,8 +24,8 @@ from rev_msgs_py import qos, topics
 from rev_msgs_py.geometry import pose_to_pose_stamped
 from rev_msgs_py.joint_state import build_joint_state, joint_positions
 from rev_msgs_py.status import status_values
-from rev_ros import robot
-from rev_ros.kinematics import PiperKinematics
+from rev_ros.arm import robot
+from rev_ros.arm.kinematics import PiperKinematics
 from rev_ros.nodes.ik_node import COMMAND_NAMES
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]

@@ -12,7 +12,7 @@ from helpers.processes import assert_help_runs
 from rev_msgs_py.joint_state import build_joint_state
 from rev_ros.nodes.ik_node import NODE_NAME, IkNodeConfig, _measured_gripper
 from rev_ros.paths import config_path
-from rev_ros.servo import ServoConfig
+from rev_ros.arm.servo import ServoConfig
 
 YAML_PATH = config_path('nodes', 'ik_node.yaml')
 

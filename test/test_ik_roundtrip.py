@@ -3,9 +3,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rev_ros import robot
-from rev_ros.ik_solver import IkConfig, IkSolver
-from rev_ros.kinematics import PiperKinematics
+from rev_ros.arm import robot
+from rev_ros.arm.ik_solver import IkConfig, IkSolver
+from rev_ros.arm.kinematics import PiperKinematics
 
 N_POSES = 500
 SEED_NOISE_RAD = 0.15

@@ -1,4 +1,4 @@
-"""Forward kinematics and Jacobians of rev_ros.kinematics against independent references.
+"""Forward kinematics and Jacobians of rev_ros.arm.kinematics against independent references.
 
 (a) link6 poses from the vendor description, (b) PyBullet on our URDF, (c) finite differences.
 """
@@ -7,8 +7,8 @@ import pinocchio as pin
 import pybullet as pb
 import pytest
 
-from rev_ros import robot
-from rev_ros.kinematics import PiperKinematics
+from rev_ros.arm import robot
+from rev_ros.arm.kinematics import PiperKinematics
 
 # Vendor reference (a): computed once with test/helpers/vendor_fk_reference.py, which chains the
 # joint1..joint6 origins (xyz, rpy) and axes of the vendor file

@@ -22,7 +22,7 @@ from rev_msgs_py.geometry import make_point_stamped  # noqa: E402
 from rev_msgs_py.image import numpy_to_image  # noqa: E402
 from rev_msgs_py.joint_state import build_joint_state  # noqa: E402
 from rev_msgs_py.status import status_values  # noqa: E402
-from rev_ros import robot  # noqa: E402
+from rev_ros.arm import robot  # noqa: E402
 from rev_ros.paths import checkpoint_path  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]

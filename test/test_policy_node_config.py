@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import yaml
 
-from rev_ros.nodes.policy_node import PolicyNodeConfig, check_workspace, known_frames
+from rev_ros.nodes.policy_config import PolicyNodeConfig, check_workspace, known_frames
 from rev_ros.paths import config_path
 
 

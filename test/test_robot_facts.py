@@ -6,8 +6,8 @@ import pinocchio as pin
 import pytest
 import yaml
 
-from rev_ros import robot
-from rev_ros.kinematics import PiperKinematics
+from rev_ros.arm import robot
+from rev_ros.arm.kinematics import PiperKinematics
 from rev_ros.paths import config_path
 
 # Vendor position limits of joint1..joint6 (reference/piper/FACTS.md); ours may only be tighter.

@@ -4,9 +4,9 @@ import time
 import numpy as np
 import pytest
 
-from rev_ros.inprocess import ExpertController, SimObservation, run_episode
-from rev_ros.kinematics import PiperKinematics
-from rev_ros.servo import ArmServo, ServoConfig
+from rev_ros.rollout.inprocess import ExpertController, SimObservation, run_episode
+from rev_ros.arm.kinematics import PiperKinematics
+from rev_ros.arm.servo import ArmServo, ServoConfig
 from sim_bridge.referring_points import episode_via_point, infeasible_points
 from sim_bridge.tasks import load_task
 from sim_bridge.world import SimWorld

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from rev_ros import robot
-from rev_ros.motion import JointTrajectoryGenerator, MotionLimits, load_motion_limits
+from rev_ros.arm import robot
+from rev_ros.arm.motion import JointTrajectoryGenerator, MotionLimits, load_motion_limits
 
 DT = 1.0 / 200.0
 

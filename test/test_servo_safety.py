@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from rev_ros import robot
-from rev_ros.kinematics import PiperKinematics
-from rev_ros.motion import load_motion_limits
-from rev_ros.servo import (REJECTED, STATUS_HOLDING, STATUS_INVALID_INPUT, STATUS_OUT_OF_WORKSPACE,
+from rev_ros.arm import robot
+from rev_ros.arm.kinematics import PiperKinematics
+from rev_ros.arm.motion import load_motion_limits
+from rev_ros.arm.servo import (REJECTED, STATUS_HOLDING, STATUS_INVALID_INPUT, STATUS_OUT_OF_WORKSPACE,
                            STATUS_STALE_STOPPING, STATUS_UNREACHABLE, STATUSES, ArmServo,
                            ServoConfig, clamp_gripper)
 

@@ -8,7 +8,7 @@ from rev_ros.bags.read import find_bags, load_episodes, read_episode
 from rev_ros.bags.write import write_episode
 
 # INTERFACES.md names the reader's result RecordedEpisode; it is the EpisodeLog.
-from rev_ros.episode_log import EpisodeLog as RecordedEpisode
+from rev_ros.rollout.episode_log import EpisodeLog as RecordedEpisode
 
 __all__ = ['BagWriter', 'BagError', 'BadMessageError', 'CorruptBagError', 'MissingTopicError',
            'WrongRobotError', 'RecordedEpisode', 'find_bags', 'load_episodes', 'read_episode',

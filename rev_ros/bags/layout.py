@@ -17,7 +17,7 @@ rosbag2 metadata `custom_data` (kept by `ros2 bag info`/`reindex`): `rev.episode
 EpisodeLog.metadata: task, seed, success, ...), `rev.camera` (JSON: base_T_camera 4x4 and
 frame_id) and `rev.format` (layout version).
 """
-from rev_ros import robot
+from rev_ros.arm import robot
 
 JOINT_STATES = '/joint_states'
 JOINT_CTRL_SINGLE = '/joint_ctrl_single'

@@ -10,7 +10,7 @@ from rosbags.rosbag2 import Reader
 from rev_ros.bags import layout, messages
 from rev_ros.bags.errors import BadMessageError, BagError, CorruptBagError, MissingTopicError, WrongRobotError
 from rev_ros.bags.mcap_recovery import scan_mcap
-from rev_ros.episode_log import CameraModel, EpisodeLog
+from rev_ros.rollout.episode_log import CameraModel, EpisodeLog
 
 STORAGE_PATTERNS = ('*.db3', '*.mcap')
 

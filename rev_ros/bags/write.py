@@ -3,10 +3,10 @@ import json
 
 import numpy as np
 
-from rev_ros import robot
+from rev_ros.arm import robot
 from rev_ros.bags import layout, messages
 from rev_ros.bags.bag_writer import BagWriter
-from rev_ros.episode_log import EpisodeLog
+from rev_ros.rollout.episode_log import EpisodeLog
 
 
 def episode_custom_data(log: EpisodeLog) -> dict:

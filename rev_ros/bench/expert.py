@@ -5,9 +5,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rev_ros.inprocess import ExpertController, run_episode
-from rev_ros.kinematics import PiperKinematics
-from rev_ros.servo import ArmServo, ServoConfig
+from rev_ros.rollout.inprocess import ExpertController, run_episode
+from rev_ros.arm.kinematics import PiperKinematics
+from rev_ros.arm.servo import ArmServo, ServoConfig
 from sim_bridge.tasks import load_task
 from sim_bridge.world import SimWorld
 

@@ -16,11 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-from rev_ros import robot
-from rev_ros.ik_solver import IkConfig, IkSolver
-from rev_ros.kinematics import PiperKinematics
-from rev_ros.motion import JointTrajectoryGenerator, load_motion_limits
-from rev_ros.servo import ArmServo, ServoConfig
+from rev_ros.arm import robot
+from rev_ros.arm.ik_solver import IkConfig, IkSolver
+from rev_ros.arm.kinematics import PiperKinematics
+from rev_ros.arm.motion import JointTrajectoryGenerator, load_motion_limits
+from rev_ros.arm.servo import ArmServo, ServoConfig
 
 WALK_STEP_RAD = 0.01  # joint-space step between consecutive targets (about 1 cm at the tcp)
 EDGE_RAD = 0.1  # the walk stays this far inside the joint limits

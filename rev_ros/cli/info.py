@@ -14,8 +14,8 @@ def add_parser(sub):
 
 def run(_args) -> int:
     """Print versions and FK; returns 0."""
-    from rev_ros import robot
-    from rev_ros.kinematics import PiperKinematics
+    from rev_ros.arm import robot
+    from rev_ros.arm.kinematics import PiperKinematics
     for dist in DISTRIBUTIONS:
         try:
             print(f'{dist:18s} {md.version(dist)}')

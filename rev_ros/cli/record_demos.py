@@ -40,15 +40,15 @@ class _Rollouts:
     """The simulated world, servo and expert, built once and reused for every seed."""
 
     def __init__(self, task_name: str):
-        from rev_ros.kinematics import PiperKinematics
-        from rev_ros.servo import ArmServo, ServoConfig
+        from rev_ros.arm.kinematics import PiperKinematics
+        from rev_ros.arm.servo import ArmServo, ServoConfig
         from sim_bridge.tasks import load_task
         from sim_bridge.world import SimWorld
         self.world = SimWorld(load_task(task_name))
         self.servo = ArmServo(ServoConfig(rate_hz=self.world.sim.physics_hz), PiperKinematics())
 
     def episode(self, seed: int, camera_rate_hz: float):
-        from rev_ros.inprocess import ExpertController, run_episode
+        from rev_ros.rollout.inprocess import ExpertController, run_episode
         return run_episode(self.world, ExpertController(self.world), self.servo, seed, record=True,
                            camera_rate_hz=camera_rate_hz, image_every_chunk=False)
 

@@ -87,7 +87,7 @@ def _loss(record) -> str:
 def run(args) -> int:
     """Entry of `rev train`; 0 on success, 2 for unusable input."""
     from rev_core.train import train
-    from rev_ros.demonstrations import demonstrations_from_bags
+    from rev_ros.bags.demonstrations import demonstrations_from_bags
     from sim_bridge.tasks import load_task
     out = Path(args.out)
     if not args.resume and (out / 'train_state.json').exists():

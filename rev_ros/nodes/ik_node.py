@@ -3,7 +3,7 @@
 Subscribes `/rev/target_pose` (PoseStamped, tcp in base_link), `/rev/gripper_cmd` (Float64, m)
 and `/joint_states`; publishes `joint_ctrl_single` (JointState joint1..joint6 + gripper) at
 `rate_hz` once the first joint state arrived, and `/rev/ik_status` (DiagnosticStatus) on change
-and at `status_rate_hz`. All the logic lives in rev_ros.servo.ArmServo; this is the ROS adapter.
+and at `status_rate_hz`. All the logic lives in rev_ros.arm.servo.ArmServo; this is the ROS adapter.
 """
 import sys
 import threading
@@ -21,10 +21,10 @@ from rev_msgs_py import qos, topics
 from rev_msgs_py.errors import MessageError
 from rev_msgs_py.joint_state import build_joint_state, joint_positions
 from rev_msgs_py.status import make_status
-from rev_ros import robot
-from rev_ros.motion import MOTION_LIMITS_FILE
+from rev_ros.arm import robot
+from rev_ros.arm.motion import MOTION_LIMITS_FILE
 from rev_ros.nodes.params import declare_from_dataclass, run_node
-from rev_ros.servo import (REJECTED, STATUS_HOLDING, STATUS_OK, ArmServo, ServoConfig,
+from rev_ros.arm.servo import (REJECTED, STATUS_HOLDING, STATUS_OK, ArmServo, ServoConfig,
                            clamp_gripper)
 
 NODE_NAME = 'ik_node'

@@ -9,10 +9,8 @@ out, so streaming never stalls between segments. A new or moved referring point 
 not-yet-streamed targets and re-plans from the current pose (the policy resets its anchor
 history and re-predicts the temporal slot k).
 """
-import queue
-import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -26,69 +24,17 @@ from visualization_msgs.msg import MarkerArray
 
 from rev_msgs_py import qos, topics, viz
 from rev_msgs_py.errors import MessageError
-from rev_msgs_py.geometry import point_stamped_to_referring_point, pose7_to_pose_stamped, transform_matrix
+from rev_msgs_py.geometry import point_stamped_to_referring_point, pose7_to_pose_stamped
 from rev_msgs_py.image import to_rgb
 from rev_msgs_py.joint_state import joint_positions
 from rev_msgs_py.status import make_status
-from rev_ros import robot
+from rev_ros.arm import robot
 from rev_ros.nodes.params import declare_from_dataclass, run_node
-from rev_ros.paths import checkpoint_path
+from rev_ros.nodes.policy_config import PolicyNodeConfig, check_workspace, default_checkpoint, known_frames
+from rev_ros.nodes.status_board import StatusBoard
+from rev_ros.rollout.planner_thread import PlannerThread
 
 NAME = 'policy_node'
-
-
-@dataclass
-class PolicyNodeConfig:
-    """ROS parameters of policy_node.
-
-    Args:
-        checkpoint: checkpoint directory (safetensors + config.json); default: the bundled one.
-        device: torch device for inference.
-        ddim_steps: denoising steps at inference (0 = the checkpoint's default).
-        tpp_every: re-run temporal-position prediction every n anchor steps (0 = once per point).
-        interpolator: 'ldh' (the local diffusion head) or a baseline: linear, cubic, min_snap.
-        control_rate_hz: rate of the streamed fine targets (the paper streams at 30 Hz).
-        lookahead: plan the next segment when this many targets of the current one remain.
-        camera_timeout_s: no image for this long holds the arm until images return.
-        step_budget_ms: a planning step slower than this is reported with a warning.
-        auto_start: start an episode as soon as camera and joint states arrive.
-        base_frame: frame of every Cartesian quantity.
-        extra_frames: frames accepted for referring points besides base_frame.
-        extra_frame_poses: for each extra frame, base_T_frame as x y z qx qy qz qw (flat list).
-        workspace_min: lower corner (m) of the box referring points must lie in (base_frame).
-        workspace_max: upper corner (m) of that box.
-        max_reach_m: referring points farther than this from the shoulder are rejected.
-        image_topic, joint_states_topic, referring_point_topic, target_pose_topic,
-        gripper_topic, anchors_topic, markers_topic, status_topic: topic names.
-    """
-
-    checkpoint: str = ''
-    device: str = 'cpu'
-    ddim_steps: int = 0
-    tpp_every: int = 0
-    interpolator: str = 'ldh'
-    control_rate_hz: float = 30.0
-    lookahead: int = 3
-    camera_timeout_s: float = 0.5
-    step_budget_ms: float = 100.0
-    auto_start: bool = True
-    base_frame: str = robot.BASE_FRAME
-    extra_frames: list = field(default_factory=lambda: ['world'])
-    extra_frame_poses: list = field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
-    workspace_min: list = field(default_factory=lambda: [-0.1, -0.45, 0.02])
-    workspace_max: list = field(default_factory=lambda: [0.6, 0.45, 0.6])
-    max_reach_m: float = 0.62
-    image_topic: str = topics.COLOR_IMAGE
-    joint_states_topic: str = topics.JOINT_STATES
-    referring_point_topic: str = topics.REFERRING_POINT
-    target_pose_topic: str = topics.TARGET_POSE
-    gripper_topic: str = topics.GRIPPER_CMD
-    anchors_topic: str = topics.ANCHORS
-    markers_topic: str = topics.MARKERS
-    status_topic: str = topics.POLICY_STATUS
-
-
-SHOULDER = np.array([0.0, 0.0, 0.123])  # joint2 axis height above base_link (m)
 
 
 @dataclass
@@ -100,85 +46,6 @@ class LiveObservation:
     gripper_m: float
 
 
-def default_checkpoint() -> str:
-    """The checkpoint bundled with the package (pick_place)."""
-    return str(checkpoint_path('pick_place'))
-
-
-def check_workspace(point, cfg: PolicyNodeConfig) -> str:
-    """'' when `point` (3,) is inside the configured workspace, else the reason it is not."""
-    lo, hi = np.asarray(cfg.workspace_min), np.asarray(cfg.workspace_max)
-    if np.any(point < lo) or np.any(point > hi):
-        return f'point {np.round(point, 3).tolist()} outside workspace box {lo.tolist()}..{hi.tolist()}'
-    reach = float(np.linalg.norm(point - SHOULDER))
-    if reach > cfg.max_reach_m:
-        return f'point {np.round(point, 3).tolist()} is {reach:.2f} m from the shoulder (max {cfg.max_reach_m} m)'
-    return ''
-
-
-def known_frames(cfg: PolicyNodeConfig) -> dict:
-    """{frame: base_T_frame (4, 4)} from the extra_frames / extra_frame_poses parameters."""
-    poses = np.asarray(cfg.extra_frame_poses, dtype=float).reshape(-1, 7)
-    if len(poses) != len(cfg.extra_frames):
-        raise ValueError(f'extra_frame_poses has {len(poses)} poses for {len(cfg.extra_frames)} extra_frames')
-    frames = {cfg.base_frame: np.eye(4)}
-    for name, pose in zip(cfg.extra_frames, poses):
-        frames[name] = transform_matrix(pose[:3], pose[3:])
-    return frames
-
-
-class Planner:
-    """Runs PolicyController.next_chunk on a worker thread; one request in flight at a time."""
-
-    def __init__(self, controller):
-        self.controller = controller
-        self.lock = threading.Lock()
-        self.requests = queue.Queue(maxsize=1)
-        self.results = queue.Queue()
-        self.busy = False
-        self.generation = 0
-        self.thread = threading.Thread(target=self._work, daemon=True)
-        self.thread.start()
-
-    def submit(self, obs) -> None:
-        """Ask for the next segment planned from `obs`."""
-        self.busy = True
-        self.requests.put((self.generation, obs))
-
-    def invalidate(self) -> None:
-        """Results of requests submitted before now are dropped."""
-        self.generation += 1
-
-    def poll(self):
-        """(chunk, segment, seconds) of a finished current-generation request, else None."""
-        try:
-            generation, chunk, segment, seconds, error = self.results.get_nowait()
-        except queue.Empty:
-            return None
-        self.busy = False
-        if error is not None:
-            raise error
-        return None if generation != self.generation else (chunk, segment, seconds)
-
-    def _work(self):
-        while True:
-            generation, obs = self.requests.get()
-            if obs is None:
-                return
-            start = time.perf_counter()
-            try:
-                with self.lock:
-                    chunk = self.controller.next_chunk(obs)
-                    segment = self.controller.last_segment
-                self.results.put((generation, chunk, segment, time.perf_counter() - start, None))
-            except Exception as err:  # reported by the node, never kills the thread
-                self.results.put((generation, [], None, time.perf_counter() - start, err))
-
-    def stop(self):
-        """End the worker thread."""
-        self.requests.put((0, None))
-
-
 class PolicyNode(Node):
     """Thin adapter: topics <-> PolicyController (rev_core.RevPolicy)."""
 
@@ -186,11 +53,11 @@ class PolicyNode(Node):
         super().__init__(NAME)
         self.cfg = declare_from_dataclass(self, PolicyNodeConfig())
         self.frames = known_frames(self.cfg)
-        from rev_ros.kinematics import PiperKinematics
-        from rev_ros.policy_controller import PolicyController
+        from rev_ros.arm.kinematics import PiperKinematics
+        from rev_ros.rollout.policy_controller import PolicyController
         self.kin = PiperKinematics()
         self.controller = PolicyController(policy or self._load_policy())
-        self.planner = Planner(self.controller)
+        self.planner = PlannerThread(self.controller)
         self._init_state()
         self._init_io()
         self.timer = self.create_timer(1.0 / self.cfg.control_rate_hz, self._on_timer)
@@ -210,13 +77,12 @@ class PolicyNode(Node):
         self.tcp_pose = None
         self.gripper_m = robot.GRIPPER_MAX_M
         self.targets = []
-        self.state = 'waiting_for_inputs'
+        self.status = StatusBoard()
         self.episode_active = False
         self.point = None
         self.k = None
         self.step_index = 0
         self.last_step_ms = 0.0
-        self.warning = ''
         self.tcp_trace = []
         self.last_trace_time = 0.0
 
@@ -307,7 +173,7 @@ class PolicyNode(Node):
         self.tcp_trace = []
         self.step_index = 0
         self.episode_active = True
-        self.state = 'running'
+        self.status.state = 'running'
         return True
 
     def _replan(self, why: str):
@@ -326,17 +192,18 @@ class PolicyNode(Node):
 
     def _on_timer(self):
         if not self.episode_active:
-            if self.cfg.auto_start and self.state == 'waiting_for_inputs' and self._inputs_ready():
+            if self.cfg.auto_start and self.status.state == 'waiting_for_inputs' and self._inputs_ready():
                 self._start_episode()
             return
         if self._camera_stale():
-            if self.state != 'holding_stale_camera':
+            if self.status.state != 'holding_stale_camera':
                 self._warn(f'no camera image for {self.cfg.camera_timeout_s} s: holding the arm', key='stale')
-            self.state = 'holding_stale_camera'
+            self.status.state = 'holding_stale_camera'
             return
-        if self.state == 'holding_stale_camera':
+        if self.status.state == 'holding_stale_camera':
             self.get_logger().info('camera images are back: resuming')
-            self.state = 'running'
+            self.status.clear('stale')
+            self.status.state = 'running'
         self._collect_plan()
         if len(self.targets) <= self.cfg.lookahead and not self.planner.busy and not self.controller.done:
             self.planner.submit(self._observation())
@@ -344,7 +211,7 @@ class PolicyNode(Node):
             self._publish_target(*self.targets.pop(0))
         elif self.controller.done and not self.planner.busy:
             self.episode_active = False
-            self.state = 'done'
+            self.status.state = 'done'
             self.get_logger().info('episode finished: last anchor reached')
 
     def _collect_plan(self):
@@ -386,21 +253,19 @@ class PolicyNode(Node):
         self.markers_pub.publish(viz.make_marker_array(*markers, clear_first=True))
 
     def _publish_status(self):
-        level = 'warn' if self.warning else 'ok'
         values = {
-            'state': self.state, 'episode_step': self.step_index, 'last_step_ms': round(self.last_step_ms, 1),
+            'state': self.status.state, 'episode_step': self.step_index, 'last_step_ms': round(self.last_step_ms, 1),
             'referring_point': '' if self.point is None else np.round(self.point, 4).tolist(),
             'k': '' if self.k is None else self.k, 'queued_targets': len(self.targets),
-            'checkpoint': self.checkpoint,
+            'checkpoint': self.checkpoint, 'warnings': '; '.join(self.status.active().values()),
         }
-        self.status_pub.publish(make_status(NAME, level, self.warning or self.state, values))
-        self.warning = ''
+        self.status_pub.publish(make_status(NAME, self.status.level(), self.status.message(), values))
 
     def _warn(self, text: str, key: str = 'input'):
-        self.warning = text
-        self.get_logger().warning(text, throttle_duration_sec=1.0)
+        """Put a warning on the status board (published now), logged at most once a second per kind."""
+        if self.status.warn(key, text):
+            self.get_logger().warning(text)
         self._publish_status()
-        self.warning = text  # keep it for the next periodic status too
 
     def destroy_node(self):
         """Stop the planner thread, then destroy the node."""

@@ -1,8 +1,8 @@
 """A synthetic EpisodeLog for bag and demonstration tests (random but seeded streams)."""
 import numpy as np
 
-from rev_ros import robot
-from rev_ros.episode_log import CameraModel, EpisodeLog
+from rev_ros.arm import robot
+from rev_ros.rollout.episode_log import CameraModel, EpisodeLog
 
 
 def synthetic_log(steps=40, frames=20, size=(24, 32), depth=True, seed=0, t0=2.0) -> EpisodeLog:

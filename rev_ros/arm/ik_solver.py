@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from rev_ros.kinematics import PiperKinematics, quat_to_matrix
+from rev_ros.arm.kinematics import PiperKinematics, quat_to_matrix
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 

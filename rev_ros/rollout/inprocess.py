@@ -19,7 +19,7 @@ from typing import Callable
 
 import numpy as np
 
-from rev_ros.episode_log import CameraModel, EpisodeLog
+from rev_ros.rollout.episode_log import CameraModel, EpisodeLog
 from sim_bridge.expert import ScriptedExpert
 from sim_bridge.referring_points import episode_via_point
 
@@ -162,7 +162,7 @@ def run_episode(world, controller, servo, seed: int, *, max_steps: int | None = 
     Args:
         world: sim_bridge.world.SimWorld.
         controller: object with reset(obs) and next_chunk(obs) -> list of (pose7, gripper_m).
-        servo: rev_ros.servo.ArmServo whose rate_hz equals the physics rate.
+        servo: rev_ros.arm.servo.ArmServo whose rate_hz equals the physics rate.
         seed: layout seed.
         max_steps: control-step limit; defaults to world.task.max_steps.
         referring_point: (3,) point in base_link the tcp should pass (m); also handed to the

@@ -24,10 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rev_ros import robot
-from rev_ros.ik_solver import IkConfig, IkSolver
-from rev_ros.kinematics import PiperKinematics
-from rev_ros.motion import MOTION_LIMITS_FILE, JointTrajectoryGenerator, load_motion_limits
+from rev_ros.arm import robot
+from rev_ros.arm.ik_solver import IkConfig, IkSolver
+from rev_ros.arm.kinematics import PiperKinematics
+from rev_ros.arm.motion import MOTION_LIMITS_FILE, JointTrajectoryGenerator, load_motion_limits
 
 STATUS_OK = 'ok'
 STATUS_STALE_STOPPING = 'stale_target_stopping'

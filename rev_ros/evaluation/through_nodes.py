@@ -6,7 +6,7 @@ import tempfile
 import numpy as np
 from tqdm import tqdm
 
-from rev_ros.evaluation import METHODS, EpisodeOutcome, referring_point_for
+from rev_ros.evaluation.harness import METHODS, EpisodeOutcome, referring_point_for
 
 
 def _policy_args(checkpoint, method: str) -> list:
@@ -32,7 +32,7 @@ def run_ros_episode(task_name: str, seed: int, checkpoint, method: str, point, t
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from rev_ros.cli.demo import NODES, _run_episode
+    from rev_ros.demo.episode import NODES, run_episode
     from rev_ros.demo.observer import DemoObserver
     from rev_ros.demo.processes import NodeProcesses, ros_env
     ros_args = {'sim_bridge_node': ['-p', f'task:={task_name}', '-p', f'seed:={seed}'], 'ik_node': [],
@@ -46,7 +46,7 @@ def run_ros_episode(task_name: str, seed: int, checkpoint, method: str, point, t
         with tempfile.TemporaryDirectory() as logs, NodeProcesses(logs, ros_env()) as procs:
             for name, module in NODES:
                 procs.start(name, module, ros_args[name])
-            _run_episode(args, observer, executor, procs, point)
+            run_episode(args, observer, executor, procs, point)
         success = str(observer.task_status.get('success_so_far', 'False')).lower() == 'true'
         return success, resample(observer.tcp, 1.0 / 30.0)
     finally:

@@ -85,10 +85,10 @@ def run_in_process(task_name: str, checkpoint, seeds, grid, progress: bool = Tru
     from tqdm import tqdm
 
     from rev_core.policy import RevPolicy
-    from rev_ros.inprocess import run_episode
-    from rev_ros.kinematics import PiperKinematics
-    from rev_ros.policy_controller import PolicyController
-    from rev_ros.servo import ArmServo, ServoConfig
+    from rev_ros.rollout.inprocess import run_episode
+    from rev_ros.arm.kinematics import PiperKinematics
+    from rev_ros.rollout.policy_controller import PolicyController
+    from rev_ros.arm.servo import ArmServo, ServoConfig
     from sim_bridge.tasks import load_task
     from sim_bridge.world import SimWorld
     task = load_task(task_name)

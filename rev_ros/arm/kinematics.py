@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from rev_ros import robot
+from rev_ros.arm import robot
 
 
 @dataclass

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rev_ros import robot
+from rev_ros.arm import robot
 
 
 @dataclass

@@ -8,8 +8,8 @@ falling back to the measured opening when the episode holds no commands.
 import numpy as np
 
 from rev_core.dataset import Demonstration
-from rev_ros import robot
-from rev_ros.episode_log import EpisodeLog
+from rev_ros.arm import robot
+from rev_ros.rollout.episode_log import EpisodeLog
 
 CLOSED_FRACTION = 0.5  # closed when the opening is below this fraction of the full 0.08 m
 
@@ -101,7 +101,7 @@ def demonstration_from_episode(log: EpisodeLog, kin, closed_fraction: float = CL
 def demonstrations_from_episodes(logs, kin=None) -> list:
     """Demonstrations of several episodes (one PiperKinematics shared when `kin` is None)."""
     if kin is None:
-        from rev_ros.kinematics import PiperKinematics
+        from rev_ros.arm.kinematics import PiperKinematics
         kin = PiperKinematics()
     return [demonstration_from_episode(log, kin) for log in logs]
 
@@ -140,7 +140,7 @@ def demonstrations_from_bags(directory, task: str | None = None, include_failed:
     """
     from rev_ros.bags import BagError, find_bags, read_episode
     if kin is None:
-        from rev_ros.kinematics import PiperKinematics
+        from rev_ros.arm.kinematics import PiperKinematics
         kin = PiperKinematics()
     demos, used, skipped = [], [], {}
     for bag in find_bags(directory):

@@ -1,0 +1,1 @@
+"""`rev eval`: the harness (settings, methods, metrics, tables) and the run through the nodes."""
