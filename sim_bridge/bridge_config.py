@@ -48,15 +48,15 @@ class SimBridgeConfig:
     publish_clock: bool = False
     warn_throttle_s: float = 2.0
     joint_ctrl_topic: str = 'joint_ctrl_single'
-    joint_states_topic: str = '/joint_states'
+    joint_states_topic: str = 'joint_states'
     joint_states_single_topic: str = 'joint_states_single'
     end_pose_topic: str = 'end_pose'
-    color_topic: str = '/camera/color/image_raw'
-    depth_topic: str = '/camera/depth/image_raw'
-    camera_info_topic: str = '/camera/color/camera_info'
-    task_status_topic: str = '/sim/task_status'
+    color_topic: str = 'camera/color/image_raw'
+    depth_topic: str = 'camera/depth/image_raw'
+    camera_info_topic: str = 'camera/color/camera_info'
+    task_status_topic: str = 'sim/task_status'
     clock_topic: str = '/clock'
-    reset_service: str = '/sim/reset'
+    reset_service: str = 'sim/reset'
     base_frame: str = 'base_link'
     camera_frame: str = 'camera_color_optical_frame'
 

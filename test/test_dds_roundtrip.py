@@ -59,9 +59,9 @@ def receive(namespace, proc):
     executor = SingleThreadedExecutor(context=context)
     got = {}
     try:
-        node.create_subscription(PointStamped, namespace + topics.REFERRING_POINT,
+        node.create_subscription(PointStamped, f'{namespace}/{topics.REFERRING_POINT}',
                                  lambda m: got.setdefault('point', m), qos.COMMANDS)
-        node.create_subscription(Image, namespace + topics.COLOR_IMAGE,
+        node.create_subscription(Image, f'{namespace}/{topics.COLOR_IMAGE}',
                                  lambda m: got.setdefault('image', m), qos.SENSOR_DATA)
         executor.add_node(node)
         deadline = time.monotonic() + TIMEOUT_S

@@ -72,12 +72,12 @@ class LoopbackRobot:
         self.node = Node('ik_loopback_robot', context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.states = self.node.create_publisher(JointState, ns + topics.JOINT_STATES, qos.STATE)
-        self.targets = self.node.create_publisher(PoseStamped, ns + topics.TARGET_POSE, qos.COMMANDS)
-        self.gripper = self.node.create_publisher(Float64, ns + topics.GRIPPER_CMD, qos.COMMANDS)
-        self.node.create_subscription(JointState, ns + '/' + topics.JOINT_CTRL_SINGLE,
+        self.states = self.node.create_publisher(JointState, f'{ns}/{topics.JOINT_STATES}', qos.STATE)
+        self.targets = self.node.create_publisher(PoseStamped, f'{ns}/{topics.TARGET_POSE}', qos.COMMANDS)
+        self.gripper = self.node.create_publisher(Float64, f'{ns}/{topics.GRIPPER_CMD}', qos.COMMANDS)
+        self.node.create_subscription(JointState, f'{ns}/{topics.JOINT_CTRL_SINGLE}',
                                       self.on_command, qos.COMMANDS)
-        self.node.create_subscription(DiagnosticStatus, ns + topics.IK_STATUS, self.on_status,
+        self.node.create_subscription(DiagnosticStatus, f'{ns}/{topics.IK_STATUS}', self.on_status,
                                       qos.LATCHED)
         self.q = robot.HOME_Q.copy()
         self.commands = []  # (receive time s, positions (7,))
@@ -114,9 +114,9 @@ class LoopbackRobot:
 def _ik_node_args(ns: str) -> list:
     """--ros-args parameters putting every ik_node topic under namespace ns."""
     names = {'target_topic': topics.TARGET_POSE, 'gripper_topic': topics.GRIPPER_CMD,
-             'joint_states_topic': topics.JOINT_STATES, 'command_topic': '/' + topics.JOINT_CTRL_SINGLE,
+             'joint_states_topic': topics.JOINT_STATES, 'command_topic': topics.JOINT_CTRL_SINGLE,
              'status_topic': topics.IK_STATUS}
-    return sum((['-p', f'{key}:={ns}{topic}'] for key, topic in names.items()), [])
+    return sum((['-p', f'{key}:={ns}/{topic}'] for key, topic in names.items()), [])
 
 
 @pytest.fixture
@@ -213,8 +213,8 @@ class SimObserver:
         self.node = Node('ik_sim_observer', context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.targets = self.node.create_publisher(PoseStamped, ns + topics.TARGET_POSE, qos.COMMANDS)
-        self.node.create_subscription(JointState, ns + topics.JOINT_STATES, self.on_state, qos.STATE)
+        self.targets = self.node.create_publisher(PoseStamped, f'{ns}/{topics.TARGET_POSE}', qos.COMMANDS)
+        self.node.create_subscription(JointState, f'{ns}/{topics.JOINT_STATES}', self.on_state, qos.STATE)
         self.states = []  # (receive time s, q (6,), qd (6,))
 
     def on_state(self, msg: JointState) -> None:

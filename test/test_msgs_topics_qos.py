@@ -15,7 +15,7 @@ def test_topic_names_are_unique_and_valid():
     assert len(set(names.values())) == len(names)
     for value in names.values():
         assert value and ' ' not in value and not value.endswith('/')
-    assert topics.REFERRING_POINT == '/referring_point'
+    assert topics.REFERRING_POINT == 'referring_point'  # relative: follows the node's namespace
     assert topics.JOINT_CTRL_SINGLE == 'joint_ctrl_single'  # relative, like the vendor driver
 
 

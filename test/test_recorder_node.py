@@ -48,9 +48,9 @@ class Publisher:
         self.node = Node('recorder_test_pub', context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.joints = self.node.create_publisher(JointState, ns + topics.JOINT_STATES, qos.STATE)
-        self.images = self.node.create_publisher(Image, ns + topics.COLOR_IMAGE, qos.SENSOR_DATA)
-        self.infos = self.node.create_publisher(CameraInfo, ns + topics.COLOR_CAMERA_INFO, qos.SENSOR_DATA)
+        self.joints = self.node.create_publisher(JointState, f'{ns}/{topics.JOINT_STATES}', qos.STATE)
+        self.images = self.node.create_publisher(Image, f'{ns}/{topics.COLOR_IMAGE}', qos.SENSOR_DATA)
+        self.infos = self.node.create_publisher(CameraInfo, f'{ns}/{topics.COLOR_CAMERA_INFO}', qos.SENSOR_DATA)
         self.cmds = self.node.create_publisher(JointState, f'{ns}/{topics.JOINT_CTRL_SINGLE}', qos.COMMANDS)
         self.ns = ns
         self.stamps = []

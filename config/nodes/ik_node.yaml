@@ -2,11 +2,11 @@
 # Use: ros2 run rev_ros ik_node --ros-args --params-file config/nodes/ik_node.yaml
 ik_node:
   ros__parameters:
-    target_topic: /rev/target_pose        # geometry_msgs/PoseStamped, tcp in base_link
-    gripper_topic: /rev/gripper_cmd       # std_msgs/Float64, opening m (0 closed .. 0.08 open)
-    joint_states_topic: /joint_states     # sensor_msgs/JointState (joint1..joint6, gripper)
+    target_topic: rev/target_pose        # geometry_msgs/PoseStamped, tcp in base_link
+    gripper_topic: rev/gripper_cmd       # std_msgs/Float64, opening m (0 closed .. 0.08 open)
+    joint_states_topic: joint_states     # sensor_msgs/JointState (joint1..joint6, gripper)
     command_topic: joint_ctrl_single      # sensor_msgs/JointState, joint1..joint6 rad + gripper m
-    status_topic: /rev/ik_status          # diagnostic_msgs/DiagnosticStatus
+    status_topic: rev/ik_status          # diagnostic_msgs/DiagnosticStatus
     rate_hz: 200.0                        # command rate, Hz
     status_rate_hz: 10.0                  # status messages per second while unchanged
     base_frame: base_link                 # the only accepted target frame

@@ -17,11 +17,11 @@ policy_node:
     workspace_min: [-0.1, -0.45, 0.02]
     workspace_max: [0.6, 0.45, 0.6]
     max_reach_m: 0.62
-    image_topic: /camera/color/image_raw
-    joint_states_topic: /joint_states
-    referring_point_topic: /referring_point
-    target_pose_topic: /rev/target_pose
-    gripper_topic: /rev/gripper_cmd
-    anchors_topic: /rev/anchors
-    markers_topic: /rev/markers
-    status_topic: /rev/policy_status
+    image_topic: camera/color/image_raw
+    joint_states_topic: joint_states
+    referring_point_topic: referring_point
+    target_pose_topic: rev/target_pose
+    gripper_topic: rev/gripper_cmd
+    anchors_topic: rev/anchors
+    markers_topic: rev/markers
+    status_topic: rev/policy_status

@@ -121,9 +121,9 @@ def bench_ros(seconds: float, rate_hz: float) -> dict:
     from rev_msgs_py.joint_state import build_joint_state
 
     ns = f'/ik_bench_{os.getpid()}'
-    params = {'rate_hz': rate_hz, 'joint_states_topic': ns + topics.JOINT_STATES,
+    params = {'rate_hz': rate_hz, 'joint_states_topic': f'{ns}/{topics.JOINT_STATES}',
               'command_topic': f'{ns}/{topics.JOINT_CTRL_SINGLE}',
-              'target_topic': ns + topics.TARGET_POSE, 'status_topic': ns + topics.IK_STATUS}
+              'target_topic': f'{ns}/{topics.TARGET_POSE}', 'status_topic': f'{ns}/{topics.IK_STATUS}'}
     cmd = [sys.executable, '-m', 'rev_ros.nodes.ik_node', '--ros-args']
     for key, value in params.items():
         cmd += ['-p', f'{key}:={value}']

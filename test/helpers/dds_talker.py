@@ -34,9 +34,9 @@ class Talker(Node):
     def __init__(self, namespace: str):
         super().__init__('dds_talker')
         self.point_pub = self.create_publisher(
-            type(make_point_stamped(POINT)), namespace + topics.REFERRING_POINT, qos.COMMANDS)
+            type(make_point_stamped(POINT)), f'{namespace}/{topics.REFERRING_POINT}', qos.COMMANDS)
         self.image = numpy_to_image(pattern(), 'rgb8', frame_id=topics.CAMERA_OPTICAL_FRAME)
-        self.image_pub = self.create_publisher(type(self.image), namespace + topics.COLOR_IMAGE, qos.SENSOR_DATA)
+        self.image_pub = self.create_publisher(type(self.image), f'{namespace}/{topics.COLOR_IMAGE}', qos.SENSOR_DATA)
         self.create_timer(0.05, self.publish)
 
     def publish(self):
