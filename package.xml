@@ -17,6 +17,11 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
@@ -24,7 +29,9 @@
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- pip-only dependencies (no rosdep keys): torch, pybullet, ruckig, rosbags, safetensors, einops, imageio -->
+  <!-- pip-only dependencies (no rosdep keys): torch, pybullet, ruckig, rosbags, ruamel.yaml, safetensors, einops, imageio -->
+  <!-- tf2_msgs, launch, launch_ros: a full ROS install has them; on a PyPI-only install TF is off
+       (the bridge says so once) and `rev demo` replaces `ros2 launch`. -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -16,6 +16,8 @@ NODES = {
     'policy_node': 'rev_ros.nodes.policy_node:main',
     'recorder_node': 'rev_ros.nodes.recorder_node:main',
     'referring_point_publisher': 'rev_ros.nodes.referring_point_publisher:main',
+    'robot_state': 'rev_ros.nodes.robot_state:main',
+    'image_click_to_point': 'rev_ros.nodes.image_click_to_point:main',
 }
 
 

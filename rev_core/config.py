@@ -16,6 +16,7 @@ SCHEDULES = ('squaredcos', 'linear')
 PREDICTIONS = ('sample', 'epsilon')
 INPAINT_CONTEXTS = ('clean', 'noised')
 NORMALIZATIONS = ('minmax', 'meanstd')
+ENCODER_TYPES = ('rgb', 'points', 'state')
 
 
 def _check(condition: bool, message: str) -> None:
@@ -55,19 +56,50 @@ class TrajectoryConfig:
 
 @dataclass
 class EncoderConfig:
-    """Observation encoder: small CNN with spatial-softmax keypoints + proprioception MLP.
+    """Observation encoder (`rev_core.encoder`) fused with a proprioception MLP.
 
     Args:
+        type: 'rgb' (small CNN with spatial-softmax keypoints on the colour image), 'points'
+            (DP3-style per-point MLP + max-pool on the depth point cloud, the paper's
+            observation) or 'state' (a DIAGNOSTIC with privileged simulator state: the
+            object pose; never a bundled product).
         image_size: side of the square model input, px (camera images are resized to it).
         channels: output channels of the conv layers; the last one is the keypoint count.
         proprio_hidden: hidden width of the proprioception MLP.
         feature_dim: width of the observation feature fed to every head.
+        num_points: points per cloud M ('points').
+        crop_min: lower corner (x, y, z) of the workspace box the cloud is cropped to, m.
+        crop_max: upper corner, m.
+        table_z: table-top height in base_link, m; the plane is removed.
+        table_margin_m: points at most this far above the table top are dropped, m.
+        sampling: down-sampling to M points, 'voxel' (voxel grid + seeded random choice) or
+            'fps' (voxel grid + farthest-point sampling); both deterministic.
+        voxel_m: voxel edge of the grid, m.
+        use_color: append the pixel colour to each point (6 channels instead of 3).
+        point_widths: widths of the per-point MLP layers (each Linear + LayerNorm + ReLU).
+        point_feature: width of the max-pooled cloud feature after the projection.
+        point_jitter_m: std of the Gaussian noise added to every training point, m (0 = off;
+            never at inference).
+        state_dim: size of the privileged state vector ('state').
     """
 
+    type: str = 'rgb'
     image_size: int = 64
     channels: list = field(default_factory=lambda: [8, 16, 32, 32])
     proprio_hidden: int = 64
     feature_dim: int = 128
+    num_points: int = 512
+    crop_min: list = field(default_factory=lambda: [0.0, -0.4, 0.0])
+    crop_max: list = field(default_factory=lambda: [0.6, 0.4, 0.4])
+    table_z: float = 0.0
+    table_margin_m: float = 0.004
+    sampling: str = 'voxel'
+    voxel_m: float = 0.005
+    use_color: bool = False
+    point_widths: list = field(default_factory=lambda: [64, 128, 256])
+    point_feature: int = 64
+    point_jitter_m: float = 0.0
+    state_dim: int = 10
 
     def __post_init__(self):
         _check(self.image_size >= 16, f'image_size must be >= 16, got {self.image_size}')
@@ -75,6 +107,17 @@ class EncoderConfig:
                f'channels must list >= 2 positive ints, got {self.channels}')
         self.channels = [int(c) for c in self.channels]
         _check(self.feature_dim > 0 and self.proprio_hidden > 0, 'widths must be > 0')
+        _check(self.type in ENCODER_TYPES, f'encoder type must be one of {ENCODER_TYPES}, got {self.type!r}')
+        _check(self.sampling in ('voxel', 'fps'), f"sampling must be 'voxel' or 'fps', got {self.sampling!r}")
+        self.crop_min = [float(v) for v in self.crop_min]
+        self.crop_max = [float(v) for v in self.crop_max]
+        _check(len(self.crop_min) == 3 and len(self.crop_max) == 3
+               and all(a < b for a, b in zip(self.crop_min, self.crop_max)), 'crop box needs 3 values, min < max')
+        self.point_widths = [int(c) for c in self.point_widths]
+        _check(self.num_points >= 1 and self.point_widths and min(self.point_widths) > 0 and self.point_feature > 0,
+               'num_points, point_widths and point_feature must be > 0')
+        _check(self.voxel_m > 0 and self.point_jitter_m >= 0 and self.state_dim > 0,
+               'voxel_m and state_dim must be > 0, point_jitter_m >= 0')
 
 
 @dataclass

@@ -1,8 +1,9 @@
 """Demonstrations and fixed-length training samples.
 
-Each demonstration is resampled once to the N fine actions of `rev_core.trajectory`, its
-images are resized once to the model resolution (uint8 tensors) and every anchor j is
-paired with the image nearest in time to it. `TrainingSet.sample_batch` then applies the
+Each demonstration is resampled once to the N fine actions of `rev_core.trajectory`, every
+anchor j is paired with the frame nearest in time to it, and the encoder input of those
+frames only is prepared once: images resized to the model resolution (uint8), point clouds
+built by `rev_core.pointcloud.cloud_from_frame` (the function the policy uses), or states. `TrainingSet.sample_batch` then applies the
 data recipe per sample and returns normalised tensors.
 """
 from __future__ import annotations
@@ -14,8 +15,9 @@ import torch
 
 from rev_core import actions as A
 from rev_core.config import RevConfig
-from rev_core.encoder import resize_images
+from rev_core.encoder import INPUT_KEYS, resize_images
 from rev_core.normalizer import Normalizer
+from rev_core.pointcloud import CloudSettings, DepthFrame, cloud_from_frame
 from rev_core.recipe import apply_recipe
 from rev_core.trajectory import anchor_indices, anchors_of, resample, resampled_times, segment_of
 
@@ -30,6 +32,12 @@ class Demonstration:
         gripper: (T,) binary gripper command, 1 = closed.
         image_times: (K,) stamps of the images, s.
         images: (K, H, W, 3) uint8 RGB images.
+        depth: (K, H, W) float32 depth images aligned with `images`, m, or None (needed by
+            the 'points' encoder).
+        camera_k: (3, 3) intrinsics of the depth images, or None.
+        base_T_camera: (4, 4) optical-frame pose in base_link, or None.
+        states: (K, state_dim) privileged simulator state per frame, or None (the 'state'
+            diagnostic only).
     """
 
     times: np.ndarray
@@ -37,6 +45,10 @@ class Demonstration:
     gripper: np.ndarray
     image_times: np.ndarray
     images: np.ndarray
+    depth: np.ndarray | None = None
+    camera_k: np.ndarray | None = None
+    base_T_camera: np.ndarray | None = None
+    states: np.ndarray | None = None
 
     def __post_init__(self):
         t, k = len(self.times), len(self.image_times)
@@ -44,6 +56,19 @@ class Demonstration:
             raise ValueError(f'tcp must be ({t}, 7) and gripper ({t},)')
         if k < 1 or self.images.shape[0] != k or self.images.ndim != 4 or self.images.shape[-1] != 3:
             raise ValueError('images must be (K, H, W, 3) with K = len(image_times) >= 1')
+        if self.depth is not None:
+            if np.shape(self.depth) != self.images.shape[:3]:
+                raise ValueError(f'depth must be {self.images.shape[:3]}, got {np.shape(self.depth)}')
+            if self.camera_k is None or self.base_T_camera is None:
+                raise ValueError('depth needs camera_k and base_T_camera')
+        if self.states is not None and len(self.states) != k:
+            raise ValueError(f'states must have one row per image ({k}), got {len(self.states)}')
+
+    def depth_frame(self, j: int) -> DepthFrame:
+        """Frame j as a DepthFrame (ValueError when the demonstration has no depth)."""
+        if self.depth is None:
+            raise ValueError('this demonstration holds no depth images (the points encoder needs them)')
+        return DepthFrame(self.depth[j], self.camera_k, self.base_T_camera)
 
 
 def nearest_image(image_times: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -79,17 +104,34 @@ class TrainingSet:
         self.fine = np.stack([fine_actions(d, tr.n, ref) for d in demos])  # (D, N, 8)
         self.normalizer = normalizer or Normalizer.fit(self.fine.reshape(-1, 8), cfg.normalization)
         self.normalizer.quat_reference = ref
-        self.images, self.anchor_image = self._prepare_images(demos)
+        self.images, self.anchor_image = self._prepare_inputs(demos)
 
-    def _prepare_images(self, demos):
-        size, n = self.cfg.encoder.image_size, self.cfg.trajectory
+    def _prepare_inputs(self, demos):
+        """Encoder inputs of the frames nearest to the anchors, and their index per (demo, anchor).
+
+        Returns:
+            (F, ...) tensor ((F, 3, S, S) uint8 images, (F, M, 3|6) float32 clouds or
+            (F, state_dim) float32 states) and a (D, N1) index into it.
+        """
+        n, kind = self.cfg.trajectory, self.cfg.encoder.type
         chunks, index, base = [], [], 0
         for d in demos:
             anchor_t = resampled_times(d.times, n.n)[anchor_indices(n.n1, n.n2)]
-            index.append(base + nearest_image(d.image_times, anchor_t))  # (N1,)
-            chunks.append(resize_images(d.images, size))
-            base += len(d.images)
-        return torch.cat(chunks), np.stack(index)  # (sum K, 3, S, S) uint8, (D, N1)
+            frames, inverse = np.unique(nearest_image(d.image_times, anchor_t), return_inverse=True)
+            index.append(base + inverse.reshape(-1))  # (N1,)
+            chunks.append(self._frame_inputs(d, frames, kind))
+            base += len(frames)
+        return torch.cat(chunks), np.stack(index)
+
+    def _frame_inputs(self, d: Demonstration, frames: np.ndarray, kind: str) -> torch.Tensor:
+        if kind == 'rgb':
+            return resize_images(d.images[frames], self.cfg.encoder.image_size)
+        if kind == 'points':
+            s = CloudSettings.from_encoder(self.cfg.encoder)
+            return torch.as_tensor(np.stack([cloud_from_frame(d.depth_frame(j), s, d.images[j]) for j in frames]))
+        if d.states is None:
+            raise ValueError('the state encoder needs demonstrations with privileged states')
+        return torch.as_tensor(np.asarray(d.states, np.float32)[frames])
 
     def __len__(self) -> int:
         return len(self.fine)
@@ -98,8 +140,9 @@ class TrainingSet:
         """Draw `batch_size` augmented samples.
 
         Returns:
-            dict of tensors (keys in `rev_core.actions`): OBS_IMAGE / SEG_IMAGE (B, 3, S, S)
-            uint8, OBS_PROPRIO / SEG_PROPRIO (B, 8), ANCHORS (B, N1, 8), SPLIT (B,),
+            dict of tensors (keys in `rev_core.actions` and `rev_core.encoder.INPUT_KEYS`):
+            the encoder inputs (OBS_IMAGE / SEG_IMAGE (B, 3, S, S) uint8, or OBS_POINTS /
+            SEG_POINTS (B, M, 3|6) float32, or OBS_STATE / SEG_STATE), OBS_PROPRIO / SEG_PROPRIO (B, 8), ANCHORS (B, N1, 8), SPLIT (B,),
             REF_SLOT (B,) (-1 when none), HAS_REF (B,) bool, REF_POINT (B, 3),
             SEGMENT (B, N2, 8), SEG_INDEX (B,); all poses normalised.
         """
@@ -110,9 +153,10 @@ class TrainingSet:
         anchors = norm.normalize(cols[A.ANCHORS])
         segment = norm.normalize(cols[A.SEGMENT])
         b = np.arange(batch_size)
+        obs_key, seg_key = INPUT_KEYS[self.cfg.encoder.type]
         out = {
-            A.OBS_IMAGE: self.images[torch.as_tensor(cols['obs_img'])],
-            A.SEG_IMAGE: self.images[torch.as_tensor(cols['seg_img'])],
+            obs_key: self._augment(rng, self.images[torch.as_tensor(cols['obs_img'])]),
+            seg_key: self._augment(rng, self.images[torch.as_tensor(cols['seg_img'])]),
             A.OBS_PROPRIO: anchors[b, cols[A.SPLIT]],
             A.SEG_PROPRIO: anchors[b, cols[A.SEG_INDEX]],
             A.ANCHORS: anchors, A.SEGMENT: segment,
@@ -124,6 +168,15 @@ class TrainingSet:
             out[key] = torch.as_tensor(cols[key], dtype=torch.long)
         out[A.HAS_REF] = out[A.REF_SLOT] >= 0
         return out
+
+    def _augment(self, rng, x: torch.Tensor) -> torch.Tensor:
+        """Point jitter (Gaussian, point_jitter_m) on the xyz of training clouds; others unchanged."""
+        sigma = self.cfg.encoder.point_jitter_m
+        if self.cfg.encoder.type != 'points' or sigma <= 0:
+            return x
+        noise = torch.zeros_like(x)
+        noise[..., :3] = torch.as_tensor(rng.normal(0.0, sigma, size=x[..., :3].shape), dtype=x.dtype)
+        return x + noise
 
     def _sample(self, rng, n1, n2) -> dict:
         d = int(rng.integers(len(self.fine)))

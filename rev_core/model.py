@@ -22,7 +22,7 @@ from torch import nn
 from rev_core import actions as A
 from rev_core.config import RevConfig
 from rev_core.diffusion import NoiseSchedule, inpaint
-from rev_core.encoder import ObservationEncoder
+from rev_core.encoder import input_keys, make_encoder
 from rev_core.global_head import GlobalHead
 from rev_core.local_head import LocalHead, to_residual
 from rev_core.slot_transformer import SlotTransformer
@@ -73,7 +73,7 @@ class RevModel(nn.Module):
         super().__init__()
         self.cfg = cfg
         tr, f = cfg.trajectory, cfg.encoder.feature_dim
-        self.encoder = ObservationEncoder(cfg.encoder)
+        self.encoder = make_encoder(cfg.encoder)
         self.gdh = GlobalHead(cfg.global_head, tr.n1, f)
         self.ldh = LocalHead(cfg.local_head, tr.n1, tr.n2, f)
         self.tpp = SlotTransformer(cfg.slot_transformer, tr.n1, f)
@@ -94,7 +94,8 @@ class RevModel(nn.Module):
             dict with LOSS_TOTAL (differentiable) and detached LOSS_CCE, LOSS_GDH, LOSS_LDH.
         """
         b, n1, n2 = batch[A.ANCHORS].shape[0], self.cfg.trajectory.n1, self.cfg.trajectory.n2
-        feats = self.encoder(torch.cat([batch[A.OBS_IMAGE], batch[A.SEG_IMAGE]]),
+        obs_key, seg_key = input_keys(self.cfg.encoder)
+        feats = self.encoder(torch.cat([batch[obs_key], batch[seg_key]]),
                              torch.cat([batch[A.OBS_PROPRIO], batch[A.SEG_PROPRIO]]))  # (2B, F)
         obs_f, seg_f = feats[:b], feats[b:]
         anchors, split = batch[A.ANCHORS], batch[A.SPLIT]

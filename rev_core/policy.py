@@ -13,10 +13,24 @@ Timing of one episode (N1 anchors, N2 fine actions per segment, 0-based)::
     anchor slot   0    1   ...  i  | i+1 ... k ... N1-1
     GDH mask      ### ###  ### ### | ---     xyz    ---      (### known, --- generated)
 
-A new or moved (> 1 cm) referring point resets the history to the pose observed at the
-next step (i = 0) and re-runs TPP; None clears it. Known entries (history anchors, the
-referring translation, segment end points) are copied into the physical output exactly.
-Poses leave the policy with qw >= 0 (docs/INTERFACES.md).
+Several referring points, in order (beyond the paper, which takes one per episode)::
+
+    points      p1        p2        p3           (set_referring_points, in the order given)
+    slots       k1   <    k2   <    k3           each k_j > i (after the executed history)
+    GDH mask    translation of anchors k1, k2, k3 fixed to p1, p2, p3 (rotation, gripper free)
+
+TPP assigns the slots one point at a time: k1 = argmax over slots i < k <= N1 - m, then
+k_j = argmax over k_{j-1} < k <= N1 - 1 - (m - j) (room is kept for the later points; with
+more points than free slots the last ones stay unassigned, k = None, and do not steer). A point
+whose anchor has entered the history (k_j <= i, its segment has been commanded) is *reached*:
+it no longer constrains anything and only stays listed so that moves of it are recognised.
+
+Replacing the list restarts the anchor history from the pose observed at the next step
+(i = 0) and re-runs TPP, except when it is the same list moved a little: if every point
+moved by at most `retarget_m` (5 cm), the translation constraints follow the points and the
+slots and the history are kept (a tracked, moving point). None or [] clears the list.
+Known entries (history anchors, the referring translations, segment end points) are copied
+into the physical output exactly. Poses leave the policy with qw >= 0 (docs/INTERFACES.md).
 """
 from __future__ import annotations
 
@@ -33,8 +47,10 @@ from rev_core.encoder import resize_images
 from rev_core.interpolation import INTERPOLATORS
 from rev_core.local_head import from_residual, to_residual
 from rev_core.masks import gdh_mask, gdh_referring_mask, ldh_mask
+from rev_core.pointcloud import CloudSettings, DepthFrame, cloud_from_frame
 
-POINT_MOVE_TOLERANCE_M = 0.01
+POINT_RETARGET_M = 0.05  # moves up to this re-target the same slots; larger ones are new points
+POINT_MOVE_TOLERANCE_M = POINT_RETARGET_M  # old name
 INTERPOLATOR_LDH = 'ldh'
 
 
@@ -46,11 +62,15 @@ class Observation:
         image: (H, W, 3) uint8 RGB.
         tcp_pose: (7,) measured pose x y z qx qy qz qw, m.
         gripper: gripper state in 0..1 (1 = closed; thresholded at 0.5).
+        depth: the depth image with its intrinsics and base_T_camera (a
+            `rev_core.pointcloud.DepthFrame`), aligned with `image`; required by
+            `encoder.type: points` checkpoints, ignored by 'rgb' ones.
     """
 
     image: np.ndarray
     tcp_pose: np.ndarray
     gripper: float
+    depth: DepthFrame | None = None
 
 
 @dataclass
@@ -62,8 +82,11 @@ class Segment:
         gripper: (N2,) binary gripper commands (1 = closed).
         i: index of the anchor the segment starts from.
         anchors: (N1, 8) anchor sequence predicted at this step.
-        k: temporal position (slot) of the referring action, None without a point.
+        k: temporal position (slot) of the referring action, None without a point (with
+            several points: the slot of the first one not yet reached).
         timings: stage durations, ms.
+        points: (M, 3) referring points in order (m, base_link), reached ones included.
+        ks: M slots (None where no slot is assigned), k_1 < k_2 < ...
     """
 
     poses: np.ndarray
@@ -72,6 +95,13 @@ class Segment:
     anchors: np.ndarray
     k: int | None
     timings: dict = field(default_factory=dict)
+    points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    ks: list = field(default_factory=list)
+
+    @property
+    def end_anchor(self) -> int:
+        """Index of the anchor the segment ends at (i + 1)."""
+        return self.i + 1
 
 
 class RevPolicy:
@@ -89,10 +119,12 @@ class RevPolicy:
         num_threads: torch intra-op threads set on construction (None leaves torch's
             setting alone). Default 1: batch-1 steps are many small ops, and on a busy 2-core
             machine 2 threads gave p99 step times of seconds against ~35 ms with 1.
+        retarget_m: a point list moved by at most this much per point (m) keeps its slots and
+            the history (a moving point); a larger move is a new list.
     """
 
     def __init__(self, model, cfg, normalizer, device='cpu', ddim_steps=None, tpp_every=None,
-                 interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1):
+                 interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1, retarget_m=POINT_RETARGET_M):
         if interpolator != INTERPOLATOR_LDH and interpolator not in INTERPOLATORS:
             raise ValueError(f'interpolator must be ldh or one of {sorted(INTERPOLATORS)}')
         if tpp_every is not None and tpp_every < 1:
@@ -105,7 +137,9 @@ class RevPolicy:
         self.n1, self.n2 = cfg.trajectory.n1, cfg.trajectory.n2
         self.generator = torch.Generator().manual_seed(seed)
         self.tpp_calls = 0
-        self.point, self.k = None, None
+        self.retarget_m = float(retarget_m)
+        self.points: list[np.ndarray] = []   # referring points in order, m
+        self.ks: list[int | None] = []       # their slots (None = not assigned)
         self._history: list[np.ndarray] = []
         self._restart, self._tpp_pending, self._steps = False, False, 0
 
@@ -132,6 +166,28 @@ class RevPolicy:
         """True once the last anchor N1 - 1 has been reached."""
         return self.i >= self.n1 - 1
 
+    def reached(self, j: int) -> bool:
+        """True once point j's anchor is in the history (its segment has been commanded)."""
+        return self.ks[j] is not None and bool(self._history) and self.ks[j] <= self.i
+
+    def _current(self) -> int | None:
+        """Index of the first point not yet reached, else the last point, None without points."""
+        if not self.points:
+            return None
+        return next((j for j in range(len(self.points)) if not self.reached(j)), len(self.points) - 1)
+
+    @property
+    def point(self) -> np.ndarray | None:
+        """(3,) the first referring point not yet reached (the last one once all are)."""
+        j = self._current()
+        return None if j is None else self.points[j]
+
+    @property
+    def k(self) -> int | None:
+        """Slot of `point` (None without a point or before TPP ran)."""
+        j = self._current()
+        return None if j is None else self.ks[j]
+
     def _action(self, tcp_pose, gripper) -> np.ndarray:
         a = A.make_action(np.asarray(tcp_pose, dtype=np.float64), np.asarray(gripper))
         a[A.ROT] = A.to_hemisphere(a[A.ROT], self.norm.quat_reference)
@@ -141,22 +197,31 @@ class RevPolicy:
         """Start an episode: history = [current pose]; keeps a referring point (TPP re-runs)."""
         self._history = [self._action(tcp_pose7, gripper)]
         self._restart, self._steps = False, 0
-        self._tpp_pending = self.point is not None
+        self.ks = [None] * len(self.points)
+        self._tpp_pending = bool(self.points)
 
     def set_referring_point(self, p3) -> None:
-        """Set, move or clear (None) the referring point, m in base_link.
+        """Set, move or clear (None) a single referring point, m in base_link (see below)."""
+        self.set_referring_points(None if p3 is None else [p3])
 
-        A new point, or one moved by more than 1 cm, restarts the anchor history from the
-        pose observed at the next step and re-runs TPP; smaller moves are ignored.
+    def set_referring_points(self, points) -> str:
+        """Replace the referring points (M, 3) in order, m in base_link; None or [] clears.
+
+        Returns what happened: 'cleared', 'retargeted' (the same list moved by at most
+        `retarget_m` per point: slots and history kept, the constraints follow the points),
+        or 'new' (history restarts from the pose observed at the next step, TPP re-runs).
         """
-        if p3 is None:
-            self.point, self.k, self._tpp_pending = None, None, False
-            return
-        p = np.asarray(p3, dtype=np.float64).reshape(3)
-        if self.point is not None and np.linalg.norm(p - self.point) <= POINT_MOVE_TOLERANCE_M:
-            return
-        self.point, self.k = p, None
+        pts = [] if points is None else [np.asarray(p, dtype=np.float64).reshape(3) for p in points]
+        if not pts:
+            self.points, self.ks, self._tpp_pending = [], [], False
+            return 'cleared'
+        if len(pts) == len(self.points) and all(
+                np.linalg.norm(p - q) <= self.retarget_m for p, q in zip(pts, self.points)):
+            self.points = [q if self.reached(j) else p for j, (p, q) in enumerate(zip(pts, self.points))]
+            return 'retargeted'
+        self.points, self.ks = pts, [None] * len(pts)
         self._restart, self._tpp_pending = True, True
+        return 'new'
 
     # ------------------------------------------------------------------ step
     def step(self, obs: Observation) -> Segment:
@@ -170,14 +235,17 @@ class RevPolicy:
         with torch.inference_mode():
             feat = self._timed(timings, 'encode_ms', self._encode, obs)
             if self._tpp_due():
-                self.k = self._timed(timings, 'tpp_ms', self._predict_slot, feat)
+                self._timed(timings, 'tpp_ms', self._predict_slots, feat)
             anchors = self._timed(timings, 'gdh_ms', self._predict_anchors, feat)
             fine = self._timed(timings, 'interp_ms', self._interpolate, anchors, feat)
         self._history.append(anchors[self.i + 1].copy())
         self._steps += 1
         timings['total_ms'] = (time.perf_counter() - t_start) * 1e3
         return Segment(A.to_wire_quat_pose(fine[:, A.POSE]), fine[:, A.GRIPPER].copy(), self.i - 1,
-                       self._wire(anchors), self.k, timings)
+                       self._wire(anchors), self.k, timings, self._points_array(), list(self.ks))
+
+    def _points_array(self) -> np.ndarray:
+        return np.array(self.points).reshape(-1, 3)
 
     @staticmethod
     def _timed(timings, key, fn, *args):
@@ -187,15 +255,27 @@ class RevPolicy:
         return out
 
     def _tpp_due(self) -> bool:
-        if self.point is None or self.i >= self.n1 - 1:
+        if not self.points or self.i >= self.n1 - 1:
             return False
-        periodic = self.tpp_every is not None and self._steps % self.tpp_every == 0
-        return self._tpp_pending or periodic
+        if self.tpp_every is not None and self._steps % self.tpp_every == 0:
+            self.ks = [None] * len(self.points)  # the ablation re-predicts every slot, reached or not
+            return True
+        return self._tpp_pending and bool(self._pending_points())
 
     def _encode(self, obs: Observation) -> torch.Tensor:
-        img = resize_images(np.asarray(obs.image)[None], self.cfg.encoder.image_size).to(self.device)
         proprio = self._tensor(self.norm.normalize(self._action(obs.tcp_pose, obs.gripper)))[None]
-        return self.model.encoder(img, proprio)  # (1, F)
+        return self.model.encoder(self._encoder_input(obs), proprio)  # (1, F)
+
+    def _encoder_input(self, obs: Observation) -> torch.Tensor:
+        """(1, 3, S, S) uint8 image or (1, M, 3|6) cloud, as the checkpoint's encoder.type needs."""
+        enc = self.cfg.encoder
+        if enc.type == 'points':
+            if obs.depth is None:
+                raise ValueError('this checkpoint observes point clouds: the Observation needs depth')
+            return self._tensor(cloud_from_frame(obs.depth, CloudSettings.from_encoder(enc), obs.image))[None]
+        if enc.type != 'rgb':
+            raise ValueError(f'RevPolicy cannot run encoder.type {enc.type!r} (training diagnostic only)')
+        return resize_images(np.asarray(obs.image)[None], enc.image_size).to(self.device)
 
     def _tensor(self, x) -> torch.Tensor:
         return torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)
@@ -205,20 +285,38 @@ class RevPolicy:
         known[: self.i + 1] = self.history
         return known
 
-    def _predict_slot(self, feat) -> int:
+    def _pending_points(self) -> list[int]:
+        """Indices of the points whose anchor is not in the history yet, in order."""
+        return [j for j in range(len(self.points)) if not self.reached(j)]
+
+    def _predict_slots(self, feat) -> None:
+        """TPP for every pending point in order: i < k_1 < k_2 < ... <= N1 - 1 (None if no room)."""
         hist = self._tensor(self.norm.normalize(self._padded_history()))[None]
         split = torch.tensor([self.i], device=self.device)
-        point = self._tensor(self.norm.normalize_point(self.point))[None]
+        pending = self._pending_points()
+        for j in pending[self.n1 - 1 - self.i:]:
+            self.ks[j] = None  # more points than free slots: the last ones wait unassigned
+        pending = pending[:self.n1 - 1 - self.i]
+        lowest = self.i + 1
+        for n, j in enumerate(pending):
+            highest = self.n1 - 1 - (len(pending) - 1 - n)  # keep a slot for each later point
+            point = self._tensor(self.norm.normalize_point(self.points[j]))[None]
+            logits = self.model.tpp(hist, split, point, feat)[0].clone()  # (N1,)
+            slots = torch.arange(self.n1, device=logits.device)
+            logits[(slots < lowest) | (slots > highest)] = float('-inf')
+            self.ks[j] = int(logits.argmax())
+            lowest = self.ks[j] + 1
         self.tpp_calls += 1
         self._tpp_pending = False
-        return int(self.model.tpp.predict(hist, split, point, feat)[0])
 
     def _gdh_known(self) -> tuple[np.ndarray, np.ndarray]:
-        known = self._padded_history()
-        if self.point is not None and self.k is not None and self.k > self.i:
-            known[self.k, A.TRANS] = self.point
-            return known, gdh_referring_mask(self.i, self.k, self.n1)
-        return known, gdh_mask(self.i, self.n1)
+        known, mask = self._padded_history(), gdh_mask(self.i, self.n1)
+        for j in self._pending_points():
+            k = self.ks[j]
+            if k is not None and k > self.i:
+                known[k, A.TRANS] = self.points[j]
+                mask = np.maximum(mask, gdh_referring_mask(self.i, k, self.n1))
+        return known, mask
 
     def _predict_anchors(self, feat) -> np.ndarray:
         known, mask = self._gdh_known()
@@ -263,4 +361,5 @@ class RevPolicy:
         last = self._history[-1]
         fine = np.repeat(last[None], self.n2, axis=0)
         return Segment(A.to_wire_quat_pose(fine[:, A.POSE]), fine[:, A.GRIPPER].copy(), self.i,
-                       self._wire(self._padded_history()), self.k, {'total_ms': 0.0})
+                       self._wire(self._padded_history()), self.k, {'total_ms': 0.0},
+                       self._points_array(), list(self.ks))

@@ -18,6 +18,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import shutil
 import time
 from pathlib import Path
 
@@ -31,6 +32,8 @@ from rev_core.dataset import Demonstration, TrainingSet
 from rev_core.model import LOSS_TOTAL, RevModel
 
 LOG_FILE = 'train_log.jsonl'
+EVAL_LOG_FILE = 'eval_log.jsonl'  # one line per --eval-every evaluation
+EVAL_DIR, BEST_DIR = 'eval_candidate', 'best'
 
 
 def lr_factor(step: int, warmup: int, total: int) -> float:
@@ -94,13 +97,41 @@ def _save(out: Path, cfg, data: TrainingSet, model, ema: Ema, optimizer, step: i
     ck.save_optimizer(out, optimizer, {'step': step, 'ema_step': ema.step})
 
 
+def _evaluate(out: Path, cfg, data, model, ema: Ema, evaluate, step: int, evals: list, bar) -> dict:
+    """Evaluate the EMA weights at `step`; copy them to out/best when they beat every earlier one."""
+    candidate = out / EVAL_DIR
+    ck.save_checkpoint(candidate, cfg, data.normalizer, model, ema.model)
+    t = time.perf_counter()
+    rate = float(evaluate(candidate))
+    record = {'step': step, 'success_rate': rate, 'eval_s': time.perf_counter() - t}
+    if all(rate > e['success_rate'] for e in evals):
+        shutil.rmtree(out / BEST_DIR, ignore_errors=True)
+        candidate.rename(out / BEST_DIR)
+        record['best'] = True
+    with open(out / EVAL_LOG_FILE, 'a') as f:
+        f.write(json.dumps(record) + '\n')
+    bar.write(f'eval at step {step}: success {100 * rate:.0f}%{" (best so far)" if record.get("best") else ""}')
+    return record
+
+
 def _log(out: Path, record: dict) -> None:
     with open(out / LOG_FILE, 'a') as f:
         f.write(json.dumps(record) + '\n')
 
 
+def _method_parts(method: str, demos, cfg: RevConfig, normalizer):
+    """(training set, model) of `method`: 'rev' or 'dp_concat' (rev_core.dp_model)."""
+    if method == 'rev':
+        return TrainingSet(demos, cfg, normalizer), RevModel(cfg)
+    if method == 'dp_concat':
+        from rev_core.dp_model import DpModel, DpTrainingSet
+        return DpTrainingSet(demos, cfg, normalizer), DpModel(cfg)
+    raise ValueError(f"unknown training method {method!r}; expected 'rev' or 'dp_concat'")
+
+
 def train(demos: list[Demonstration], cfg: RevConfig, out_dir, resume: bool = False,
-          progress: bool = True, log_every: int | None = None) -> dict:
+          progress: bool = True, log_every: int | None = None, method: str = 'rev',
+          evaluate=None, eval_every: int = 0) -> dict:
     """Train a ReV model and write its checkpoint.
 
     Args:
@@ -110,6 +141,12 @@ def train(demos: list[Demonstration], cfg: RevConfig, out_dir, resume: bool = Fa
         resume: continue from the checkpoint in out_dir.
         progress: show a tqdm bar.
         log_every: overrides cfg.train.log_every.
+        method: 'rev' (RevModel) or 'dp_concat' (the DP baseline; its checkpoint also holds
+            method.json).
+        evaluate: callable(checkpoint_dir) -> success rate in 0..1, run on the EMA weights
+            every `eval_every` steps and at the end; the best one so far is kept in
+            `<out_dir>/best/` (selection by success rate, not loss; ties keep the earlier).
+        eval_every: steps between evaluations (0 = never).
 
     Returns:
         summary dict: steps, first/last logged losses, samples_per_s, wall_s, out_dir.
@@ -119,15 +156,18 @@ def train(demos: list[Demonstration], cfg: RevConfig, out_dir, resume: bool = Fa
     torch.set_num_threads(tc.num_threads)
     rng = seed_everything(tc.seed)
     normalizer = ck.load_normalizer(out) if resume else None
-    data = TrainingSet(demos, cfg, normalizer)
-    model = RevModel(cfg).train()
+    data, model = _method_parts(method, demos, cfg, normalizer)
+    model.train()
+    if method == 'dp_concat':
+        from rev_core.dp_model import METHOD_FILE, method_info
+        ck.save_json(out / METHOD_FILE, method_info(cfg))
     ema = Ema(model, tc.ema_decay)
     optimizer = make_optimizer(model, cfg)
     start = _resume(out, model, ema, optimizer) if resume else 0
     if resume:
         rng = seed_everything(tc.seed + start)
     every = log_every or tc.log_every
-    history, t0 = [], time.perf_counter()
+    history, evals, t0 = [], [], time.perf_counter()
     bar = tqdm(range(start, tc.steps), disable=not progress, desc='train', initial=start, total=tc.steps)
     for step in bar:
         for g in optimizer.param_groups:
@@ -147,9 +187,14 @@ def train(demos: list[Demonstration], cfg: RevConfig, out_dir, resume: bool = Fa
             bar.set_postfix(loss=f'{record[LOSS_TOTAL]:.4f}')
         if (step + 1) % tc.checkpoint_every == 0 and step + 1 < tc.steps:
             _save(out, cfg, data, model, ema, optimizer, step + 1)
+        if evaluate is not None and eval_every > 0 and (step + 1) % eval_every == 0 and step + 1 < tc.steps:
+            evals.append(_evaluate(out, cfg, data, model, ema, evaluate, step + 1, evals, bar))
     _save(out, cfg, data, model, ema, optimizer, tc.steps)
+    if evaluate is not None and eval_every > 0:
+        evals.append(_evaluate(out, cfg, data, model, ema, evaluate, tc.steps, evals, bar))
     wall = time.perf_counter() - t0
     done = tc.steps - start
     return {'steps': tc.steps, 'trained_steps': done, 'first': history[0] if history else None,
             'last': history[-1] if history else None, 'wall_s': wall,
-            'samples_per_s': done * tc.batch_size / wall if wall > 0 else 0.0, 'out_dir': str(out)}
+            'samples_per_s': done * tc.batch_size / wall if wall > 0 else 0.0, 'out_dir': str(out),
+            'evaluations': evals, 'best': max(evals, key=lambda e: e['success_rate'], default=None)}

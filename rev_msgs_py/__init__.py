@@ -6,7 +6,8 @@ nothing here creates a node or spins.
 """
 from rev_msgs_py import qos, topics
 from rev_msgs_py.camera_info import camera_info_to_intrinsics, intrinsics_to_camera_info
-from rev_msgs_py.errors import FrameError, ImageFormatError, JointStateError, MessageError, NonFiniteError
+from rev_msgs_py.errors import (FrameError, ImageFormatError, JointStateError, MessageError, NonFiniteError,
+                                OutOfRangeError)
 from rev_msgs_py.geometry import (
     frames_from_poses, make_point_stamped, point_stamped_to_referring_point, pose7_to_pose_stamped, pose_msg_to_pose,
     pose_stamped_to_pose, pose_stamped_to_pose7, pose_to_pose_msg, pose_to_pose_stamped, transform_matrix)
@@ -20,7 +21,7 @@ from rev_msgs_py.viz import (
 
 __all__ = [
     'qos', 'topics',
-    'MessageError', 'NonFiniteError', 'FrameError', 'ImageFormatError', 'JointStateError',
+    'MessageError', 'NonFiniteError', 'OutOfRangeError', 'FrameError', 'ImageFormatError', 'JointStateError',
     'image_to_numpy', 'numpy_to_image', 'to_rgb',
     'camera_info_to_intrinsics', 'intrinsics_to_camera_info',
     'joint_positions', 'joint_velocities', 'build_joint_state',

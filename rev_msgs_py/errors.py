@@ -13,6 +13,10 @@ class NonFiniteError(MessageError):
     """A numeric field holds NaN or infinity."""
 
 
+class OutOfRangeError(MessageError):
+    """A numeric field is finite but far beyond any meaningful magnitude (e.g. 1e200 m)."""
+
+
 class FrameError(MessageError):
     """A header.frame_id is empty or not one of the frames the receiver knows."""
 

@@ -6,18 +6,29 @@ import numpy as np
 from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion
 from std_msgs.msg import Header
 
-from rev_msgs_py.errors import FrameError, MessageError, NonFiniteError
+from rev_msgs_py.errors import FrameError, MessageError, NonFiniteError, OutOfRangeError
 from rev_msgs_py.time import as_stamp
 from rev_msgs_py.topics import BASE_FRAME
 
 MIN_QUATERNION_NORM = 1e-6
+MAX_QUATERNION_NORM = 1e6  # larger is garbage (and squares of components > ~1.3e154 overflow)
+MAX_COORDINATE_M = 1e6  # |x|, |y|, |z| of points, positions and translations
 
 
-def _finite(values, field: str) -> np.ndarray:
+def _finite(values, field: str, bound: float = MAX_COORDINATE_M) -> np.ndarray:
+    """values as a float array; NaN/inf -> NonFiniteError, |value| > bound -> OutOfRangeError."""
     array = np.asarray(values, dtype=float)
     if not np.all(np.isfinite(array)):
         raise NonFiniteError(f'{field} must be finite, got {array.tolist()}')
+    if np.any(np.abs(array) > bound):
+        raise OutOfRangeError(f'{field} must stay within +-{bound:g}, got up to {np.max(np.abs(array)):.3g}')
     return array
+
+
+def _norm(values: np.ndarray) -> float:
+    """Euclidean norm that cannot overflow (scaled by the largest entry first)."""
+    scale = float(np.max(np.abs(values))) if values.size else 0.0
+    return 0.0 if scale == 0.0 else scale * float(np.linalg.norm(values / scale))
 
 
 def normalise_quaternion(quat_xyzw, field: str = 'orientation') -> np.ndarray:
@@ -26,11 +37,14 @@ def normalise_quaternion(quat_xyzw, field: str = 'orientation') -> np.ndarray:
     Raises:
         NonFiniteError: NaN or inf entries.
         MessageError: norm <= 1e-6 (no rotation can be read from it).
+        OutOfRangeError: norm > 1e6 (garbage; its square would overflow above ~1.3e154).
     """
-    q = _finite(quat_xyzw, field).reshape(4)
-    norm = np.linalg.norm(q)
+    q = _finite(quat_xyzw, field, bound=np.inf).reshape(4)
+    norm = _norm(q)
     if norm <= MIN_QUATERNION_NORM:
         raise MessageError(f'{field} quaternion has norm {norm:.3g} <= {MIN_QUATERNION_NORM}: {q.tolist()}')
+    if norm > MAX_QUATERNION_NORM:
+        raise OutOfRangeError(f'{field} quaternion has norm {norm:.3g} > {MAX_QUATERNION_NORM:g}')
     q = q / norm
     return -q if q[3] < 0 else q
 

@@ -3,8 +3,10 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from rev_msgs_py.errors import JointStateError, NonFiniteError
+from rev_msgs_py.errors import JointStateError, NonFiniteError, OutOfRangeError
 from rev_msgs_py.time import as_stamp
+
+MAX_ABS_VALUE = 1e6  # rad, m, rad/s...: larger joint values are garbage, not measurements
 
 
 def _check_lengths(msg: JointState) -> None:
@@ -37,6 +39,9 @@ def _values(msg: JointState, field: str, names) -> np.ndarray:
     out = values[idx]
     if not np.all(np.isfinite(out)):
         raise NonFiniteError(f'joint_state.{field} must be finite for {list(names)}, got {out.tolist()}')
+    if np.any(np.abs(out) > MAX_ABS_VALUE):
+        raise OutOfRangeError(f'joint_state.{field} must stay within +-{MAX_ABS_VALUE:g} for {list(names)}, '
+                              f'got up to {np.max(np.abs(out)):.3g}')
     return out
 
 
@@ -54,6 +59,7 @@ def joint_positions(msg: JointState, names) -> np.ndarray:
         JointStateError: a wanted name is missing, names repeat, or the position / velocity /
             effort arrays have inconsistent lengths.
         NonFiniteError: a wanted position is NaN or inf.
+        OutOfRangeError: a wanted position is beyond +-1e6 (e.g. 1e30).
     """
     return _values(msg, 'position', names)
 

@@ -9,21 +9,24 @@ Serves      /sim/reset (std_srvs/Trigger): rebuild the world for the current `ta
 Physics runs in real time: each tick runs the steps that wall time asks for (bounded catch-up).
 """
 import dataclasses
+import signal
 import sys
+import threading
 import time
 
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Pose
-from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_srvs.srv import Trigger
 
 from rev_msgs_py import qos
+from rev_msgs_py.params import declare_from_dataclass, watch_parameters
 from rev_msgs_py.camera_info import intrinsics_to_camera_info
 from rev_msgs_py.image import numpy_to_image
 from rev_msgs_py.joint_state import build_joint_state
@@ -31,6 +34,7 @@ from rev_msgs_py.status import make_status
 from rev_msgs_py.time import seconds_to_stamp
 from sim_bridge.bridge_config import SimBridgeConfig
 from sim_bridge.command import ARM_NAMES, CommandError, check_command
+from sim_bridge.description import DescriptionPublisher
 from sim_bridge.sim_config import load_sim_config
 from sim_bridge.tasks import load_task
 from sim_bridge.world import SimWorld
@@ -40,11 +44,14 @@ STATE_NAMES = ARM_NAMES + ('gripper',)
 DRIVER_NAMES = ('joint0', 'joint1', 'joint2', 'joint3', 'joint4', 'joint5', 'joint6')
 
 
-def declare_config(node: Node, config):
-    """Declare one parameter per dataclass field; return the config with the values in force."""
-    values = {f.name: node.declare_parameter(f.name, getattr(config, f.name)).value
-              for f in dataclasses.fields(config)}
-    return dataclasses.replace(config, **values)
+# A change of these needs a restart (`ros2 param set` refuses it); the others take effect live:
+# task and seed at the next /sim/reset, rates at once.
+READ_ONLY = ('physics_hz', 'steps_per_tick', 'camera_width', 'camera_height', 'publish_clock', 'base_frame',
+             'camera_frame') + tuple(f.name for f in dataclasses.fields(SimBridgeConfig)
+                                     if f.name.endswith(('_topic', '_service')))
+RANGES = {'joint_state_hz': (1.0, 1000.0), 'camera_hz': (0.5, 120.0), 'status_hz': (0.1, 100.0),
+          'warn_throttle_s': (0.0, 60.0), 'max_catch_up_steps': (1, 10000)}
+RATE_TIMERS = {'joint_state_hz': '_publish_state', 'camera_hz': '_publish_camera', 'status_hz': '_publish_status'}
 
 
 class SimBridgeNode(Node):
@@ -52,7 +59,7 @@ class SimBridgeNode(Node):
 
     def __init__(self):
         super().__init__(NODE_NAME)
-        self.cfg = declare_config(self, SimBridgeConfig())
+        self.cfg = declare_from_dataclass(self, SimBridgeConfig(), read_only=READ_ONLY, ranges=RANGES)
         sim = load_sim_config()
         camera = dataclasses.replace(sim.camera, width=self.cfg.camera_width, height=self.cfg.camera_height,
                                      frame_id=self.cfg.camera_frame)
@@ -60,8 +67,11 @@ class SimBridgeNode(Node):
         self.world = SimWorld(load_task(self.cfg.task), sim=self.sim)
         self._last_warn = {}
         self._make_interfaces()
-        self.add_on_set_parameters_callback(self._on_parameters)
+        watch_parameters(self, lambda: self.cfg, self._apply_config, self._check_config)
         self._reset_world(self.cfg.task, self.cfg.seed)
+        self.description = DescriptionPublisher(self, self.world, self.cfg.base_frame, self.cfg.camera_frame)
+        self._tf_every = max(1, int(round(self.cfg.joint_state_hz / 50.0)))  # TF at about 50 Hz
+        self._state_count = 0
         self.get_logger().info(f'sim bridge ready: task {self.cfg.task}, seed {self.cfg.seed}')
 
     def _make_interfaces(self) -> None:
@@ -77,9 +87,8 @@ class SimBridgeNode(Node):
         self.create_subscription(JointState, c.joint_ctrl_topic, self._on_command, qos.COMMANDS)
         self.create_service(Trigger, c.reset_service, self._on_reset)
         self.create_timer(c.steps_per_tick / c.physics_hz, self._on_physics)
-        self.create_timer(1.0 / c.joint_state_hz, self._publish_state)
-        self.create_timer(1.0 / c.camera_hz, self._publish_camera)
-        self.create_timer(1.0 / c.status_hz, self._publish_status)
+        self.rate_timers = {name: self.create_timer(1.0 / getattr(c, name), getattr(self, method))
+                            for name, method in RATE_TIMERS.items()}
 
     # ---- world --------------------------------------------------------------------------------
     def _reset_world(self, task_name: str, seed: int) -> None:
@@ -132,14 +141,22 @@ class SimBridgeNode(Node):
         self._publish_status()
         return response
 
-    def _on_parameters(self, params) -> SetParametersResult:
-        for p in params:
-            if p.name == 'task':
-                try:
-                    load_task(str(p.value))
-                except (OSError, ValueError) as err:
-                    return SetParametersResult(successful=False, reason=f'unknown task {p.value!r}: {err}')
-        return SetParametersResult(successful=True)
+    def _check_config(self, cfg) -> str:
+        """'' when a live parameter change is acceptable, else the reason it is refused."""
+        if cfg.task != self.cfg.task:
+            try:
+                load_task(str(cfg.task))
+            except (OSError, ValueError) as err:
+                return f'unknown task {cfg.task!r}: {err}'
+        return ''
+
+    def _apply_config(self, cfg) -> None:
+        """Take a validated change: rates re-time their publishers now; task/seed wait for reset."""
+        old, self.cfg = self.cfg, cfg
+        for name, method in RATE_TIMERS.items():
+            if getattr(cfg, name) != getattr(old, name):
+                self.destroy_timer(self.rate_timers[name])
+                self.rate_timers[name] = self.create_timer(1.0 / getattr(cfg, name), getattr(self, method))
 
     # ---- publishers ---------------------------------------------------------------------------
     def _publish_state(self) -> None:
@@ -153,6 +170,9 @@ class SimBridgeNode(Node):
         o = pose.orientation
         o.x, o.y, o.z, o.w = (float(v) for v in st.tcp_pose7[3:])
         self.pub_pose.publish(pose)
+        self._state_count += 1
+        if self._state_count % self._tf_every == 0:
+            self.description.publish_tf(stamp)
 
     def _publish_camera(self) -> None:
         rgb, depth = self.world.render()
@@ -196,19 +216,44 @@ def main(args=None) -> int:
     if _wants_help(argv):
         print_usage(SimBridgeConfig())
         return 0
-    rclpy.init(args=args)
+    # SIGINT / SIGTERM only stop the spin loop: rclpy's handlers would shut the context down
+    # under a running callback ('Unable to convert call argument' in _take_subscription).
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    if threading.current_thread() is threading.main_thread():  # kept until the process ends
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda _signum, _frame: stop.set())
     node = None
     try:
         node = SimBridgeNode()
-        rclpy.spin(node)
+        _spin_until(node, stop)
+    finally:
+        _close_quietly(node)
+    return 0
+
+
+def _spin_until(node: Node, stop: threading.Event, poll_s: float = 0.1) -> None:
+    """Spin until `stop` is set or the context goes away."""
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while not stop.is_set() and node.context.ok():
+            executor.spin_once(timeout_sec=poll_s)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
-            node.world.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+        executor.remove_node(node)
+        executor.shutdown(timeout_sec=1.0)
+
+
+def _close_quietly(node) -> None:
+    """Close the world, destroy the node, shut rclpy down; one line per failure, no traceback."""
+    steps = [] if node is None else [('world.close', node.world.close), ('destroy_node', node.destroy_node)]
+    for label, step in steps + [('shutdown', rclpy.try_shutdown)]:
+        try:
+            step()
+        except Exception as err:  # the process is ending: report and go on
+            print(f'[{NODE_NAME}] {label} during shutdown failed: {type(err).__name__}: {err}', flush=True)
 
 
 if __name__ == '__main__':

@@ -26,8 +26,11 @@ def test_summary_follows_the_paper_definitions():
     assert row['SuR'] == pytest.approx(2 / 4)        # ... and task success in two
     # SmS averages exp(-J / lambda) over the two SuR roll-outs; J = mean step length.
     assert row['SmS'] == pytest.approx(np.mean([np.exp(-0.002 / 0.01), np.exp(-0.004 / 0.01)]))
+    assert row['RePR_ci'] == pytest.approx([0.3006, 0.9544], abs=1e-3)  # Wilson 95%, 3 of 4
+    assert row['SuR_ci'][0] < 0.5 < row['SuR_ci'][1]
+    assert row['failures'] == {}  # hand-made outcomes carry no failure label
     table = markdown_table([row])
-    assert '| pick_place | via | rev | 4 | 75% | 50% |' in table
+    assert '| pick_place | via | rev | 4 | 75% (30-95) | 50% (15-85) |' in table
 
 
 def test_plain_setting_has_no_repr():

@@ -8,7 +8,7 @@ import rclpy
 from rclpy.parameter import Parameter
 
 from rev_ros.nodes.ik_node import IkNodeConfig
-from rev_ros.nodes.params import declare_from_dataclass, field_descriptions, watch_parameters
+from rev_msgs_py.params import declare_from_dataclass, field_descriptions, watch_parameters
 from rev_ros.nodes.policy_config import PolicyNodeConfig
 from rev_ros.nodes.recorder_node import RecorderConfig
 from rev_ros.nodes.referring_point_publisher import ReferringPointPublisherConfig

@@ -95,7 +95,8 @@ def policy_process():
     if not (CHECKPOINT / 'config.json').is_file():
         pytest.fail(f'bundled checkpoint missing at {CHECKPOINT}')
     proc = subprocess.Popen([sys.executable, '-m', 'rev_ros.nodes.policy_node', '--ros-args',
-                             '-p', f'checkpoint:={CHECKPOINT}', '-p', 'camera_timeout_s:=0.5'],
+                             '-p', f'checkpoint:={CHECKPOINT}', '-p', 'camera_timeout_s:=0.5',
+                             '-p', 'auto_start:=true'],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     rclpy.init()
     fake = FakeRobot()

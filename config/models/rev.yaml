@@ -6,10 +6,23 @@ trajectory:            # N = (n1 - 1) * (n2 - 1) + 1 = 121 fine actions
   n2: 9                # fine actions per segment incl. both anchors
   dt: 0.03333333333333333  # control period, s (30 Hz)
 encoder:
+  type: rgb            # rgb (CNN on the colour image) | points (DP3-style cloud) | state (diagnostic)
   image_size: 64       # model input side, px
   channels: [8, 16, 32, 32]   # conv widths; last = spatial-softmax keypoints
   proprio_hidden: 64
   feature_dim: 128
+  num_points: 512      # points: cloud size M
+  crop_min: [0.0, -0.4, 0.0]   # points: workspace box in base_link, m
+  crop_max: [0.6, 0.4, 0.4]
+  table_z: 0.0         # points: table-top height, m (the plane is removed)
+  table_margin_m: 0.004
+  sampling: voxel      # points: voxel (grid + seeded random) | fps (grid + farthest point)
+  voxel_m: 0.005
+  use_color: false     # points: append rgb per point
+  point_widths: [64, 128, 256]  # points: per-point MLP (Linear + LayerNorm + ReLU each)
+  point_feature: 64    # points: max-pooled feature after the projection
+  point_jitter_m: 0.0  # points: Gaussian noise on training points, m
+  state_dim: 10        # state: object position (3) + quaternion (4) + goal position (3)
 global_head:
   width: 128
   layers: 2

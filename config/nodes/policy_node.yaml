@@ -6,12 +6,23 @@ policy_node:
     ddim_steps: 0             # 0 = the checkpoint's default
     tpp_every: 0              # 0 = predict the temporal slot once per referring point
     interpolator: ldh         # ldh | linear | cubic | min_snap
+    method: rev               # rev | none | guided | dp_concat (rev_core.methods.load_method; start-up only)
     control_rate_hz: 30.0
-    lookahead: 3
+    lookahead: 10              # targets left (333 ms) when the next segment is planned
     camera_timeout_s: 0.5
     step_budget_ms: 100.0
-    auto_start: true
+    auto_start: false         # wait in 'ready' for rev/reset or a referring point
+    joint_state_timeout_s: 0.5
+    arm_jump_m: 0.05
+    camera_width: 128         # images of another size are rejected (0 = any)
+    camera_height: 128
+    retarget_m: 0.05          # a point moved by at most this keeps its slot k (moving point)
+    min_replan_interval_s: 0.25
+    time_scale_referring: true
+    referring_max_speed_mps: 0.15
+    referring_dwell: 4
     base_frame: base_link
+    frame_aliases: []         # e.g. [map, world]: frames equal to base_link (RViz's fixed frame)
     extra_frames: [world]
     extra_frame_poses: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
     workspace_min: [-0.1, -0.45, 0.02]
@@ -20,6 +31,8 @@ policy_node:
     image_topic: camera/color/image_raw
     joint_states_topic: joint_states
     referring_point_topic: referring_point
+    referring_path_topic: referring_path
+    ik_status_topic: rev/ik_status
     target_pose_topic: rev/target_pose
     gripper_topic: rev/gripper_cmd
     anchors_topic: rev/anchors

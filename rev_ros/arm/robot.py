@@ -16,6 +16,8 @@ TCP_FRAME = 'tcp'
 FLANGE_FRAME = 'link6'
 GRIPPER_MIN_M = 0.0
 GRIPPER_MAX_M = 0.08
+# Fastest change of the total opening, m/s: both fingers (URDF joint7/joint8 velocity 0.05 m/s).
+GRIPPER_MAX_SPEED_M_S = 0.1
 # Joint limits (rad): tighter of the vendor URDF and the SDK limits; equal to config/robots/piper.urdf.
 ARM_LOWER = np.array([-2.618, 0.0, -2.967, -1.745, -1.22, -2.094])
 ARM_UPPER = np.array([2.618, 3.14, 0.0, 1.745, 1.22, 2.094])

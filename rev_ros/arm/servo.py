@@ -19,6 +19,12 @@ Status codes (in the spirit of MoveIt Servo), reported in `ServoCommand.status`:
 | out_of_workspace        | last target rejected: outside the workspace box                  |
 | stale_target_stopping   | no fresh target for target_timeout_s: braking within the limits  |
 | holding                 | at rest after a stop (or before the first target)                |
+| resyncing               | measured joints moved away while holding (reset, restart, pushed |
+|                         | arm): the command ramps to them from the last command, limited   |
+
+Measured joints go through `observe_joints(q, now_s)`: a `JointStateGate` rejects states the
+arm cannot have reached (NaN, beyond the limits, faster than the URDF speeds) and confirms real
+discontinuities; the command itself never jumps, it ramps (Ruckig, from the commanded state).
 """
 from dataclasses import dataclass
 
@@ -26,6 +32,7 @@ import numpy as np
 
 from rev_ros.arm import robot
 from rev_ros.arm.ik_solver import IkConfig, IkSolver
+from rev_ros.arm.joint_gate import GateVerdict, JointStateGate
 from rev_ros.arm.kinematics import PiperKinematics
 from rev_ros.arm.motion import MOTION_LIMITS_FILE, JointTrajectoryGenerator, load_motion_limits
 
@@ -37,11 +44,15 @@ STATUS_NEAR_SINGULARITY = 'near_singularity'
 STATUS_UNREACHABLE = 'unreachable'
 STATUS_INVALID_INPUT = 'invalid_input'
 STATUS_OUT_OF_WORKSPACE = 'out_of_workspace'
+STATUS_RESYNCING = 'resyncing'
 STATUSES = (STATUS_OK, STATUS_STALE_STOPPING, STATUS_HOLDING, STATUS_JOINT_BOUND,
             STATUS_NEAR_SINGULARITY, STATUS_UNREACHABLE, STATUS_INVALID_INPUT,
-            STATUS_OUT_OF_WORKSPACE)
+            STATUS_OUT_OF_WORKSPACE, STATUS_RESYNCING)
 REJECTED = (STATUS_INVALID_INPUT, STATUS_OUT_OF_WORKSPACE)
 SHOULDER_POSITION = np.array([0.0, 0.0, 0.123])  # m, joint2 axis height above base_link
+# Accepted quaternion norms: outside, the input is garbage (and the norm of components above
+# ~1.3e154 overflows to inf, which turned the quaternion into NaN and killed the IK).
+QUATERNION_NORM_RANGE = (1e-6, 1e6)
 
 
 @dataclass
@@ -61,6 +72,8 @@ class ServoConfig:
         velocity_feedforward: pass the goal's finite-difference velocity to the generator
             (smoother tracking of streamed targets); 0 when False.
         feedforward_scale: fraction of the joint velocity limits the feed-forward may use.
+        resync_threshold_rad: while holding, measured joints farther than this from the
+            command (after the gate accepted them) make the command ramp to them.
     """
 
     rate_hz: float = 200.0
@@ -72,6 +85,7 @@ class ServoConfig:
     limits_file: str = MOTION_LIMITS_FILE
     velocity_feedforward: bool = False
     feedforward_scale: float = 0.5
+    resync_threshold_rad: float = 0.1
 
     def __post_init__(self):
         if self.rate_hz <= 0 or self.target_timeout_s <= 0:
@@ -127,6 +141,13 @@ def _as_float(value) -> float:
         return float('nan')
 
 
+def robust_norm(values) -> float:
+    """Euclidean norm of a finite vector that cannot overflow (scaled by its largest entry)."""
+    values = np.asarray(values, dtype=float)
+    scale = float(np.max(np.abs(values))) if values.size else 0.0
+    return 0.0 if scale == 0.0 else scale * float(np.linalg.norm(values / scale))
+
+
 def clamp_gripper(opening_m: float) -> float:
     """Gripper opening clipped to 0 .. 0.08 m; NaN/inf -> ValueError."""
     value = float(opening_m)
@@ -154,10 +175,36 @@ class ArmServo:
         self._ws_min = np.asarray(self.cfg.workspace_min, dtype=float)
         self._ws_max = np.asarray(self.cfg.workspace_max, dtype=float)
         self._vff_max = self.cfg.feedforward_scale * np.asarray(self.limits.max_velocity)
+        self.gate = JointStateGate(self.kin.lower, self.kin.upper, robot.ARM_MAX_VELOCITY)
+        self.started = False  # True once observe_joints() (or reset()) gave a start state
         self.reset(robot.HOME_Q)
+        self.started = False
+
+    LIVE_FIELDS = ('target_timeout_s', 'workspace_min', 'workspace_max', 'reach_radius_m', 'resync_threshold_rad')
+
+    def reconfigure(self, cfg: ServoConfig) -> None:
+        """Take the fields of `cfg` that may change while running (LIVE_FIELDS); the rest (rate,
+        limits file, frame) are fixed at construction.
+
+        Raises:
+            ValueError: `cfg` differs from the current config in a field that is not live.
+        """
+        fixed = [f for f in ('rate_hz', 'limits_file', 'frame') if getattr(cfg, f) != getattr(self.cfg, f)]
+        if fixed:
+            raise ValueError(f'{", ".join(fixed)} cannot change while the servo runs')
+        self.cfg = cfg
+        self._ws_min = np.asarray(cfg.workspace_min, dtype=float)
+        self._ws_max = np.asarray(cfg.workspace_max, dtype=float)
 
     def reset(self, q_measured) -> None:
-        """Restart at rest from measured joints (6,) rad; forget any target."""
+        """Restart at rest from measured joints (6,) rad; forget any target.
+
+        This is a jump of the command to q_measured: use it only when nothing was commanded
+        yet (start-up); later discontinuities go through observe_joints() / resync().
+        """
+        self.started = True
+        self.resyncing = False
+        self._resync_message = ''
         self.generator.reset(q_measured)
         self.q_goal = self.generator.q.copy()
         self.last_stamp = None
@@ -194,7 +241,13 @@ class ArmServo:
                                 f'target {np.round(p, 3).tolist()} outside workspace box '
                                 f'{self._ws_min.tolist()}..{self._ws_max.tolist()}',
                                 float(stamp_s))
-        result = self.ik.solve(p, quat, self.q_goal)
+        try:
+            result = self.ik.solve(p, quat, self.q_goal)
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError) as err:  # never reached
+            return self._reject(STATUS_INVALID_INPUT, f'IK failed: {err}', float(stamp_s))
+        if not np.all(np.isfinite(result.q)):
+            return self._reject(STATUS_INVALID_INPUT, 'IK returned NaN', float(stamp_s))
+        self.resyncing = False
         self._hand_goal(result.q, float(stamp_s))
         self.last_ik = result
         self._rejected = None
@@ -216,9 +269,12 @@ class ArmServo:
         if not (np.all(np.isfinite(values)) and np.all(np.isfinite(quat))
                 and np.isfinite(_as_float(stamp_s))):
             raise ValueError('target contains NaN or inf')
-        norm = float(np.linalg.norm(quat))
-        if norm < 1e-6:
+        norm = robust_norm(quat)
+        low, high = QUATERNION_NORM_RANGE
+        if norm < low:
             raise ValueError('quaternion has zero length')
+        if norm > high:
+            raise ValueError(f'quaternion norm {norm:.3g} is above {high:g}: not an orientation')
         return values, quat / norm
 
     def _reject(self, status: str, message: str, stamp_s: float) -> TargetVerdict:
@@ -266,19 +322,68 @@ class ArmServo:
             now_s, q_measured = q_measured, now_s
         now_s = float(now_s)
         stale = self.last_stamp is None or now_s - self.last_stamp > self.cfg.target_timeout_s
-        if stale and not self.generator.stopping:
+        if stale and not self.resyncing and not self.generator.stopping:
             self.generator.stop()
         q, qd, qdd = self.generator.update()
+        if self.resyncing and self.generator.at_rest and np.allclose(q, self.q_goal, atol=1e-6):
+            self.resyncing = False
         status, message = self._cycle_status(stale, now_s)
         return ServoCommand(q, qd, qdd, status, message)
 
     def _cycle_status(self, stale: bool, now_s: float):
         """Status of this cycle: tracking status, else braking, else a recent rejection, else holding."""
+        if self.resyncing:
+            return STATUS_RESYNCING, self._resync_message
         if not stale:
             return self.status, self.message
+        age = '' if self.last_stamp is None else f' (last target {now_s - self.last_stamp:.2f} s ago)'
         if not self.generator.at_rest:
-            return STATUS_STALE_STOPPING, f'no target for {self.cfg.target_timeout_s} s: braking'
+            return STATUS_STALE_STOPPING, (f'target stream stale: no target for more than '
+                                           f'{self.cfg.target_timeout_s} s{age}, braking')
         rejected = self._rejected
         if rejected and rejected[2] is not None and now_s - rejected[2] <= self.cfg.target_timeout_s:
             return rejected[0], rejected[1]
-        return STATUS_HOLDING, 'holding position' if self.has_target else 'no target yet'
+        if not self.has_target:
+            return STATUS_HOLDING, 'no target yet'
+        return STATUS_HOLDING, f'holding position: target stream stale{age}'
+
+    # ---- measured joints ------------------------------------------------------------------------
+    def observe_joints(self, q_measured, now_s: float) -> GateVerdict:
+        """Pass one measured joint state (6,) rad through the plausibility gate.
+
+        The first confirmed state starts the servo there (reset); later, while holding at rest,
+        a confirmed state farther than resync_threshold_rad from the command starts a ramp
+        (resync). Rejected states change nothing.
+
+        Args:
+            q_measured: (6,) measured joint positions, rad.
+            now_s: receive time, s.
+
+        Returns:
+            The gate's verdict (accepted, jumped, reason).
+        """
+        verdict = self.gate.check(q_measured, float(now_s))
+        if not verdict.accepted:
+            return verdict
+        q = np.asarray(q_measured, dtype=float)
+        if not self.started:
+            self.reset(q)
+        elif self._holding_far_from(q):
+            self.resync(q, verdict.reason or 'measured joints moved away while holding')
+        return verdict
+
+    def _holding_far_from(self, q) -> bool:
+        gen = self.generator
+        return (not self.resyncing and gen.stopping and gen.at_rest
+                and float(np.max(np.abs(q - gen.q))) > self.cfg.resync_threshold_rad)
+
+    def resync(self, q_measured, reason: str = 'resync') -> None:
+        """Ramp the command from its current state to measured joints (6,) rad within the limits;
+        forget the target (a new one takes over at once)."""
+        q = np.clip(np.asarray(q_measured, dtype=float), self.generator.lower, self.generator.upper)
+        self.generator.set_target(q)
+        self.q_goal = q.copy()
+        self.last_stamp = self._goal_stamp = None
+        self.resyncing = True
+        jump = float(np.max(np.abs(q - self.generator.q)))
+        self._resync_message = f'{reason}: ramping the command {jump:.3f} rad to the measured joints'

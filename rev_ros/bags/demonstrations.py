@@ -74,7 +74,10 @@ def demonstration_from_episode(log: EpisodeLog, kin, closed_fraction: float = CL
 
     Returns:
         Demonstration with times (T,) s from 0, tcp (T, 7), gripper (T,) binary, image_times
-        (K,) s on the same base and images (K, H, W, 3) uint8 (frames outside the joint span dropped).
+        (K,) s on the same base and images (K, H, W, 3) uint8 (frames outside the joint span dropped),
+        plus depth (K, H, W) m, camera_k and base_T_camera when the bag holds the depth stream,
+        the camera info and /tf_static (the points encoder builds its clouds from them with
+        `rev_core.pointcloud.cloud_from_frame`, the function the policy runs).
 
     Raises:
         ValueError: too few joint samples, non-increasing times, non-finite joints, or no frame
@@ -94,8 +97,20 @@ def demonstration_from_episode(log: EpisodeLog, kin, closed_fraction: float = CL
     if not np.any(in_span):
         raise ValueError(f'no camera frame between the first and last joint sample ({t0:.3f}..{t1:.3f} s)')
     gripper = binary_gripper(log, closed_fraction)[keep]
+    depth, k, base_T_camera = _depth_of(log, in_span)
     return Demonstration(times=jt[keep] - t0, tcp=tcp_poses(kin, np.asarray(log.q)[keep]), gripper=gripper,
-                         image_times=it[in_span] - t0, images=np.asarray(log.rgb)[in_span])
+                         image_times=it[in_span] - t0, images=np.asarray(log.rgb)[in_span],
+                         depth=depth, camera_k=k, base_T_camera=base_T_camera)
+
+
+def _depth_of(log: EpisodeLog, in_span: np.ndarray) -> tuple:
+    """(depth (K, H, W) m, K (3, 3), base_T_camera (4, 4)) of the kept frames, or Nones when the
+    episode holds no depth stream or no camera model (camera info + /tf_static)."""
+    if log.depth is None or log.camera is None or len(log.depth) != len(log.image_times) \
+            or not np.all(np.isfinite(log.camera.base_T_camera)):
+        return None, None, None
+    return (np.asarray(log.depth, np.float32)[in_span], np.asarray(log.camera.k, np.float64),
+            np.asarray(log.camera.base_T_camera, np.float64))
 
 
 def demonstrations_from_episodes(logs, kin=None) -> list:

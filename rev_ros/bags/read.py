@@ -1,5 +1,6 @@
 """Read episode bags back into `EpisodeLog`s, with clear errors for bags that cannot be used."""
 import json
+import logging
 import sqlite3
 from pathlib import Path
 
@@ -13,6 +14,8 @@ from rev_ros.bags.mcap_recovery import scan_mcap
 from rev_ros.rollout.episode_log import CameraModel, EpisodeLog
 
 STORAGE_PATTERNS = ('*.db3', '*.mcap')
+KEY_SKIPPED = 'skipped_messages'  # metadata entry: {topic: count} of malformed messages left out
+_log = logging.getLogger(__name__)
 
 
 def storage_files(bag_dir: Path) -> list:
@@ -40,10 +43,24 @@ def _roll_back_hot_journal(bag_dir: Path) -> None:
                 pass  # the reader reports the damage
 
 
+def _check_metadata_text(bag_dir: Path) -> None:
+    """CorruptBagError naming metadata.yaml when it is not text YAML (binary garbage)."""
+    path = bag_dir / 'metadata.yaml'
+    try:
+        yaml.safe_load(path.read_text(encoding='utf-8'))
+    except (UnicodeDecodeError, ValueError) as err:
+        raise CorruptBagError(bag_dir, f'{path.name} is not text ({_describe(err)}); move it away and '
+                              f'read with recover=True to index the storage file') from err
+    except (OSError, yaml.YAMLError):
+        pass  # unreadable or invalid YAML: the reader reports it with its own words
+
+
 def _open_reader(bag_dir: Path, recover: bool) -> Reader:
     if not bag_dir.is_dir():
         raise CorruptBagError(bag_dir, 'is not a rosbag2 directory')
     _roll_back_hot_journal(bag_dir)
+    if (bag_dir / 'metadata.yaml').exists():
+        _check_metadata_text(bag_dir)
     target = bag_dir
     if not (bag_dir / 'metadata.yaml').exists():
         files = storage_files(bag_dir)
@@ -78,9 +95,9 @@ def _load_raw(bag_dir: Path, recover: bool) -> tuple:
     """(custom_data, topics present, [(topic, msgtype, cdr bytes)]) of the layout's topics."""
     try:
         reader = _open_reader(bag_dir, recover)
-    except CorruptBagError:
+    except CorruptBagError as err:
         mcaps = sorted(bag_dir.glob('*.mcap'))
-        if not (recover and mcaps):
+        if not (recover and mcaps) or 'metadata.yaml is not text' in err.reason:
             raise
         return _salvage_mcap(bag_dir, mcaps[0])
     try:
@@ -108,22 +125,29 @@ def _metadata_yaml_custom(bag_dir: Path) -> dict:
     try:
         info = yaml.safe_load((bag_dir / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
         return dict(info.get('custom_data') or {})
-    except (OSError, yaml.YAMLError, KeyError, TypeError):
+    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError):
         return {}
 
 
-def _deserialize(bag_dir: Path, present: set, records: list) -> dict:
-    """topic -> list of deserialised messages; checks types and the required topics."""
+def _deserialize(bag_dir: Path, present: set, records: list, skipped: dict) -> dict:
+    """topic -> list of deserialised messages; checks types and the required topics.
+
+    A message whose bytes do not decode is left out and counted in `skipped` (topic -> count);
+    a topic in which no message decodes makes the bag corrupt.
+    """
     streams = {topic: [] for topic in layout.TOPIC_TYPES}
-    try:
-        for topic, msgtype, raw in records:
-            if msgtype != layout.TOPIC_TYPES[topic]:
-                raise BadMessageError(bag_dir, f'{topic} has type {msgtype}, expected {layout.TOPIC_TYPES[topic]}')
+    first_error = {}
+    for topic, msgtype, raw in records:
+        if msgtype != layout.TOPIC_TYPES[topic]:
+            raise BadMessageError(bag_dir, f'{topic} has type {msgtype}, expected {layout.TOPIC_TYPES[topic]}')
+        try:
             streams[topic].append(messages.deserialize(raw, msgtype))
-    except BagError:
-        raise
-    except Exception as err:
-        raise CorruptBagError(bag_dir, f'cannot decode messages: {_describe(err)}') from err
+        except Exception as err:  # rosbags raises struct / index / value errors on bad CDR
+            skipped[topic] = skipped.get(topic, 0) + 1
+            first_error.setdefault(topic, err)
+    for topic, err in first_error.items():
+        if not streams[topic]:
+            raise CorruptBagError(bag_dir, f'cannot decode any {topic} message: {_describe(err)}') from err
     for topic in layout.REQUIRED_TOPICS:
         if not streams[topic]:
             raise MissingTopicError(bag_dir, f'has no {topic} messages' if topic in present else f'has no {topic}')
@@ -136,18 +160,42 @@ def _sorted_by_stamp(msgs: list) -> tuple:
     return times[order], [msgs[i] for i in order]
 
 
-def _joint_arrays(bag_dir: Path, msgs: list) -> tuple:
-    """(times (T,), q (T, 6), qd (T, 6), gripper (T,)) from JointState messages, by name."""
+def _joint_problem(msg) -> str:
+    """Why a JointState cannot be used ('' when it can)."""
+    names = list(msg.name)
+    if not set(layout.ARM_JOINTS) <= set(names):
+        return (f'joint names {names} are not the PiPER joints '
+                f'{layout.ARM_JOINTS[0]}..{layout.ARM_JOINTS[-1]}')
+    if len(msg.position) != len(names):
+        return f'{len(names)} names but {len(msg.position)} positions'
+    return ''
+
+
+def _usable(bag_dir: Path, topic: str, msgs: list, problem, skipped: dict, error=BadMessageError) -> list:
+    """The messages `problem(msg)` finds nothing wrong with; the others are counted in `skipped`.
+
+    When every message has a problem the bag is unusable: `error` with the first problem.
+    """
+    good = [m for m in msgs if not problem(m)]
+    if msgs and not good:
+        raise error(bag_dir, f'{topic}: {problem(msgs[0])}')
+    if len(good) < len(msgs):
+        skipped[topic] = skipped.get(topic, 0) + len(msgs) - len(good)
+    return good
+
+
+def _joint_arrays(bag_dir: Path, msgs: list, skipped: dict) -> tuple:
+    """(times (T,), q (T, 6), qd (T, 6), gripper (T,)) from JointState messages, by name.
+
+    Malformed messages (wrong names, names and positions of different lengths) are skipped and
+    counted in `skipped`; when all are malformed: WrongRobotError / BadMessageError.
+    """
+    error = WrongRobotError if msgs and 'are not the PiPER' in _joint_problem(msgs[0]) else BadMessageError
+    msgs = _usable(bag_dir, layout.JOINT_STATES, msgs, _joint_problem, skipped, error)
     times, msgs = _sorted_by_stamp(msgs)
     q, qd, grip = np.zeros((len(msgs), 6)), np.zeros((len(msgs), 6)), np.zeros(len(msgs))
     for i, msg in enumerate(msgs):
         names = list(msg.name)
-        if not set(layout.ARM_JOINTS) <= set(names):
-            raise WrongRobotError(bag_dir, f'joint names {names} are not the PiPER joints '
-                                  f'{layout.ARM_JOINTS[0]}..{layout.ARM_JOINTS[-1]}')
-        if len(msg.position) != len(names):
-            raise BadMessageError(bag_dir, f'{layout.JOINT_STATES} has {len(names)} names '
-                                  f'but {len(msg.position)} positions')
         index = {n: k for k, n in enumerate(names)}
         arm = [index[n] for n in layout.ARM_JOINTS]
         q[i] = msg.position[arm]
@@ -166,27 +214,41 @@ def _gripper_opening(position, index: dict) -> float:
     return float('nan')
 
 
-def _command_arrays(bag_dir: Path, msgs: list) -> tuple:
-    """(times (C,), cmd (C, 7)) from joint_ctrl_single messages."""
+def _command_problem(msg) -> str:
+    return '' if len(msg.position) >= 7 else f'{len(msg.position)} positions, expected 7'
+
+
+def _command_arrays(bag_dir: Path, msgs: list, skipped: dict) -> tuple:
+    """(times (C,), cmd (C, 7)) from joint_ctrl_single messages (short ones skipped and counted)."""
+    msgs = _usable(bag_dir, layout.JOINT_CTRL_SINGLE, msgs, _command_problem, skipped)
     if not msgs:
         return np.zeros(0), np.zeros((0, 7))
     times, msgs = _sorted_by_stamp(msgs)
-    bad = next((len(m.position) for m in msgs if len(m.position) < 7), None)
-    if bad is not None:
-        raise BadMessageError(bag_dir, f'{layout.JOINT_CTRL_SINGLE} has {bad} positions, expected 7')
     return times, np.stack([np.asarray(m.position[:7], np.float64) for m in msgs])
 
 
-def _image_stack(bag_dir: Path, topic: str, msgs: list, decode) -> tuple:
-    times, msgs = _sorted_by_stamp(msgs)
+def _decoded(decode, msg):
+    """(frame, '') or (None, reason)."""
     try:
-        frames = [decode(m) for m in msgs]
+        return decode(msg), ''
     except ValueError as err:
-        raise BadMessageError(bag_dir, f'{topic}: {err}') from err
-    shapes = {f.shape for f in frames}
-    if len(shapes) > 1:
-        raise BadMessageError(bag_dir, f'{topic} frames change size: {sorted(shapes)}')
-    return times, np.stack(frames)
+        return None, str(err)
+
+
+def _image_stack(bag_dir: Path, topic: str, msgs: list, decode, skipped: dict) -> tuple:
+    """(times (K,), frames (K, H, W[, 3])): frames that do not decode, or whose size is not the
+    most common one, are skipped and counted; none left -> BadMessageError."""
+    times, msgs = _sorted_by_stamp(msgs)
+    decoded = [_decoded(decode, m) for m in msgs]
+    shapes = [f.shape for f, _ in decoded if f is not None and f.size]
+    if not shapes:
+        reason = next((r for _, r in decoded if r), 'every frame is empty')
+        raise BadMessageError(bag_dir, f'{topic}: {reason}')
+    shape = max(set(shapes), key=shapes.count)
+    keep = [i for i, (f, _) in enumerate(decoded) if f is not None and f.shape == shape]
+    if len(keep) < len(msgs):
+        skipped[topic] = skipped.get(topic, 0) + len(msgs) - len(keep)
+    return times[keep], np.stack([decoded[i][0] for i in keep])
 
 
 def _camera_model(streams: dict, custom: dict) -> CameraModel | None:
@@ -229,29 +291,40 @@ def read_episode(bag_dir, recover: bool = False) -> EpisodeLog:
             was never closed (writer killed), salvage its complete chunks.
 
     Returns:
-        The EpisodeLog, streams sorted by header stamp (s), joints taken by name.
+        The EpisodeLog, streams sorted by header stamp (s), joints taken by name. Single
+        malformed joint-state / command messages (or ones whose bytes do not decode) are left
+        out with a logged warning and counted in metadata['skipped_messages'] ({topic: count}).
 
     Raises:
         CorruptBagError: missing/garbled metadata or storage file, truncated storage.
         MissingTopicError: no /joint_states or no /camera/color/image_raw.
         WrongRobotError: /joint_states lacks joint1..joint6.
-        BadMessageError: inconsistent arrays or unsupported image encodings.
+        BadMessageError: every message of a stream is malformed (inconsistent arrays,
+            unsupported image encodings).
     """
     bag_dir = Path(bag_dir)
     custom, present, records = _load_raw(bag_dir, recover)
-    streams = _deserialize(bag_dir, present, records)
-    jt, q, qd, grip = _joint_arrays(bag_dir, streams[layout.JOINT_STATES])
-    ct, cmd = _command_arrays(bag_dir, streams[layout.JOINT_CTRL_SINGLE])
-    it, rgb = _image_stack(bag_dir, layout.COLOR_IMAGE, streams[layout.COLOR_IMAGE], messages.decode_color)
+    skipped = {}
+    streams = _deserialize(bag_dir, present, records, skipped)
+    jt, q, qd, grip = _joint_arrays(bag_dir, streams[layout.JOINT_STATES], skipped)
+    ct, cmd = _command_arrays(bag_dir, streams[layout.JOINT_CTRL_SINGLE], skipped)
+    it, rgb = _image_stack(bag_dir, layout.COLOR_IMAGE, streams[layout.COLOR_IMAGE], messages.decode_color,
+                           skipped)
     depth = None
     if streams[layout.DEPTH_IMAGE]:
-        _dt, depth = _image_stack(bag_dir, layout.DEPTH_IMAGE, streams[layout.DEPTH_IMAGE],
-                                  messages.decode_depth)
+        dt, depth = _image_stack(bag_dir, layout.DEPTH_IMAGE, streams[layout.DEPTH_IMAGE],
+                                 messages.decode_depth, skipped)
+        if {layout.COLOR_IMAGE, layout.DEPTH_IMAGE} & set(skipped):  # keep the pairs both have
+            common, ic, idp = np.intersect1d(it, dt, return_indices=True)
+            it, rgb, depth = common, rgb[ic], depth[idp]
     try:
         metadata = json.loads(custom.get(layout.KEY_EPISODE, '{}'))
         camera = _camera_model(streams, custom)
     except (ValueError, KeyError, TypeError) as err:
         raise CorruptBagError(bag_dir, f'bad custom_data entry: {err}') from err
+    if skipped:
+        metadata = {**metadata, KEY_SKIPPED: dict(skipped)} if isinstance(metadata, dict) else metadata
+        _log.warning('bag %s: skipped malformed messages %s', bag_dir, skipped)
     return EpisodeLog(joint_times=jt, q=q, qd=qd, gripper=grip, cmd_times=ct, cmd=cmd,
                       image_times=it, rgb=rgb, depth=depth, camera=camera, metadata=metadata)
 

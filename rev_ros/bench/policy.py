@@ -4,10 +4,12 @@ Figures: wall and thread-CPU time of one `RevPolicy.step` (observation encoding 
 LDH at the chosen DDIM step count, batch 1; TPP only on the first step after a referring
 point, reported separately) as median / p99 in ms, per-stage medians, parameter count and
 float32 size, and training samples/s on synthetic arc demonstrations (128x128 images, as the
-simulator records). Without --checkpoint a freshly initialised default-config model is used.
+simulator records; 'rgb' checkpoints only). Steps observe one rendered pick_place frame (rgb +
+depth), so a points checkpoint builds its cloud from a real depth image every step. Without --checkpoint a freshly initialised default-config model is used.
 Targets: median < 25 ms, p99 < 50 ms. Use --threads 2 to compare two intra-op threads.
 """
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -52,15 +54,32 @@ def _fresh(config_path):
     return RevModel(cfg).eval(), cfg, norm
 
 
+def sim_frame():
+    """(rgb (128, 128, 3) uint8, DepthFrame) of the pick_place scene of seed 10000, as the camera
+    renders it: the points encoder's cost depends on what the crop keeps, so both encoders are
+    timed on a real frame."""
+    from rev_core.pointcloud import DepthFrame
+    from sim_bridge.tasks import load_task
+    from sim_bridge.world import SimWorld
+    world = SimWorld(load_task('pick_place'))
+    try:
+        world.reset(10000)
+        rgb, depth = world.render()
+        return rgb, DepthFrame(depth, world.camera.k.copy(), world.camera.base_T_camera.copy())
+    finally:
+        world.close()
+
+
 def bench_latency(policy, steps: int) -> dict:
     """Time `steps` closed-loop steps over repeated episodes with a referring point."""
     from rev_core.policy import Observation
     from rev_core.synthetic import make_demo
     demo = make_demo(np.random.default_rng(0), image_size=128)
+    rgb, depth = sim_frame()
     wall, cpu, first, stages = [], [], [], {}
     for _ in range(2):  # warm-up
         policy.reset(demo.tcp[0], demo.gripper[0])
-        policy.step(Observation(demo.images[0], demo.tcp[0], 0.0))
+        policy.step(Observation(rgb, demo.tcp[0], 0.0, depth=depth))
     while len(wall) < steps:
         policy.reset(demo.tcp[0], demo.gripper[0])
         policy.set_referring_point(None)
@@ -68,7 +87,7 @@ def bench_latency(policy, steps: int) -> dict:
         n = 0
         while not policy.done and len(wall) < steps:
             h = policy.history[-1]
-            obs = Observation(demo.images[min(n, len(demo.images) - 1)], h[:7], h[7])
+            obs = Observation(rgb, h[:7], h[7], depth=depth)
             c0, t0 = time.thread_time(), time.perf_counter()
             seg = policy.step(obs)
             dt, dc = 1e3 * (time.perf_counter() - t0), 1e3 * (time.thread_time() - c0)
@@ -112,8 +131,13 @@ def run(args) -> int:
     from rev_core.policy import RevPolicy
     torch.set_num_threads(args.threads)
     if args.checkpoint:
-        policy = RevPolicy.from_checkpoint(args.checkpoint, ddim_steps=args.ddim_steps,
-                                           num_threads=args.threads)
+        from rev_core.checkpoint import CheckpointError
+        try:
+            policy = RevPolicy.from_checkpoint(args.checkpoint, ddim_steps=args.ddim_steps,
+                                               num_threads=args.threads)
+        except CheckpointError as err:  # one clear line, no traceback
+            print(f'rev bench policy: unusable checkpoint: {err}', file=sys.stderr)
+            return 1
     else:
         model, cfg, norm = _fresh(args.config)
         policy = RevPolicy(model, cfg, norm, ddim_steps=args.ddim_steps, num_threads=args.threads)
@@ -125,7 +149,7 @@ def run(args) -> int:
                'params_by_part': {name: int(sum(p.numel() for p in getattr(policy.model, name).parameters()))
                                   for name in ('encoder', 'gdh', 'ldh', 'tpp')}}
     figures['latency'] = bench_latency(policy, args.steps)
-    if args.train_steps > 0:
+    if args.train_steps > 0 and cfg.encoder.type == 'rgb':  # synthetic demos have no depth
         torch.set_num_threads(cfg.train.num_threads)
         figures['training'] = bench_training(cfg, args.train_steps, args.demos)
         figures['training']['threads'] = cfg.train.num_threads

@@ -6,7 +6,7 @@ import rev_ros.bench
 
 
 def _benchmarks():
-    return sorted(m.name for m in pkgutil.iter_modules(rev_ros.bench.__path__))
+    return sorted(m.name for m in pkgutil.iter_modules(rev_ros.bench.__path__) if not m.name.startswith('_'))
 
 
 def add_parser(sub):

@@ -7,7 +7,7 @@ import argparse
 import importlib
 import sys
 
-SUBCOMMANDS = ('info', 'demo', 'record_demos', 'train', 'eval', 'bench')
+SUBCOMMANDS = ('info', 'demo', 'record_demos', 'train', 'eval', 'report', 'bench')
 
 
 def build_parser() -> argparse.ArgumentParser:

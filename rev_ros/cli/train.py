@@ -28,6 +28,12 @@ def add_parser(sub):
     p.add_argument('--resume', action='store_true', help='continue the run in --out')
     p.add_argument('--seed', type=int, default=None, help='training seed (overrides the YAML)')
     p.add_argument('--include-failed', action='store_true', help='also train on failed episodes')
+    p.add_argument('--method', default='rev', choices=('rev', 'dp_concat'),
+                   help='rev (default) or the dp_concat baseline (same bags, encoder and data recipe)')
+    p.add_argument('--eval-every', type=int, default=0,
+                   help='every K steps, evaluate the EMA weights on held-out episodes in-process '
+                        '(plain setting, seeds from 10000) and keep the best by success rate in OUT/best')
+    p.add_argument('--eval-episodes', type=int, default=5, help='episodes per --eval-every evaluation')
     p.add_argument('--recover', action='store_true',
                    help='also use bags without metadata.yaml or with an unclosed .mcap (killed recorder)')
     p.set_defaults(func=run)
@@ -70,13 +76,57 @@ def write_report(out: Path, info: dict) -> None:
         lines += [f'## Run {i}{" (resumed)" if run_info["resume"] else ""}', '',
                   f'- command: `{run_info["command"]}`', f'- task: {run_info["task"]} '
                   f'(N={run_info["N"]}, N1={run_info["N1"]}, N2={run_info["N2"]})',
-                  f'- seed: {run_info["seed"]}', f'- demonstrations: {run_info["num_demos"]} '
+                  f'- seed: {run_info["seed"]}, encoder: {run_info.get("encoder", "rgb")}',
+                  f'- demonstrations: {run_info["num_demos"]} '
                   f'from {run_info["bags_dir"]} ({len(run_info["skipped"])} bag(s) skipped)',
                   f'- steps: {s["steps"]} ({s["trained_steps"]} in this run), batch {run_info["batch_size"]}',
                   f'- loss: first {_loss(s["first"])}, last {_loss(s["last"])}',
-                  f'- wall time: {run_info["wall_s"]:.1f} s ({s["samples_per_s"]:.0f} samples/s)', '']
+                  f'- wall time: {run_info["wall_s"]:.1f} s ({s["samples_per_s"]:.0f} samples/s)',
+                  *_eval_lines(s), '']
         lines += [f'  - skipped {bag}: {why}' for bag, why in run_info['skipped'].items()]
     (out / REPORT_FILE).write_text('\n'.join(lines) + '\n')
+
+
+EVAL_SEED0 = 10000  # held-out seeds, as `rev eval`
+
+
+def held_out_evaluator(task: str, episodes: int):
+    """checkpoint dir -> plain-setting (no referring point) success rate of ReV on seeds
+    10000 .. 10000 + episodes - 1, in-process (the path `rev eval` runs)."""
+    from rev_core.policy import RevPolicy
+    from rev_ros.arm.kinematics import PiperKinematics
+    from rev_ros.arm.servo import ArmServo, ServoConfig
+    from rev_ros.rollout.inprocess import run_episode
+    from rev_ros.rollout.policy_controller import PolicyController
+    from sim_bridge.tasks import load_task
+    from sim_bridge.world import SimWorld
+    kin = PiperKinematics()
+
+    def evaluate(checkpoint) -> float:
+        world, wins = SimWorld(load_task(task)), 0
+        try:  # a failing evaluation counts as 0% and never ends the training run
+            policy = RevPolicy.from_checkpoint(checkpoint)
+            for seed in range(EVAL_SEED0, EVAL_SEED0 + episodes):
+                servo = ArmServo(ServoConfig(rate_hz=world.sim.physics_hz), kin)
+                wins += run_episode(world, PolicyController(policy), servo, seed).task_success
+        except Exception as err:  # noqa: BLE001
+            print(f'warning: held-out evaluation failed: {err!r}')
+            return 0.0
+        finally:
+            world.close()
+        return wins / max(1, episodes)
+    return evaluate
+
+
+def _eval_lines(summary: dict) -> list:
+    """TRAINING.md lines of the --eval-every evaluations (none without them)."""
+    evals = summary.get('evaluations') or []
+    if not evals:
+        return []
+    best = summary['best']
+    return [f'- held-out evaluations (plain, seeds from {EVAL_SEED0}): '
+            + ', '.join(f'step {e["step"]}: {100 * e["success_rate"]:.0f}%' for e in evals),
+            f'- best by success rate: step {best["step"]} ({100 * best["success_rate"]:.0f}%), kept in best/']
 
 
 def _loss(record) -> str:
@@ -106,11 +156,14 @@ def run(args) -> int:
         return 2
     print(f'training {args.task} on {len(demos)} demonstration(s), {cfg.train.steps} steps, seed {cfg.train.seed}')
     t0 = time.perf_counter()
-    summary = train(demos, cfg, out, resume=args.resume, progress=True)
+    evaluate = held_out_evaluator(args.task, args.eval_episodes) if args.eval_every > 0 else None
+    summary = train(demos, cfg, out, resume=args.resume, progress=True, method=args.method,
+                    evaluate=evaluate, eval_every=args.eval_every)
     wall = time.perf_counter() - t0
     write_report(out, {
-        'command': _command(), 'task': args.task, 'N': task.N, 'N1': task.N1, 'N2': task.N2,
-        'seed': cfg.train.seed, 'batch_size': cfg.train.batch_size, 'resume': bool(args.resume),
+        'command': _command(), 'method': args.method, 'task': args.task, 'N': task.N, 'N1': task.N1, 'N2': task.N2,
+        'seed': cfg.train.seed, 'encoder': cfg.encoder.type, 'batch_size': cfg.train.batch_size,
+        'resume': bool(args.resume),
         'bags_dir': str(args.bags), 'num_demos': len(demos), 'bags': used, 'skipped': skipped,
         'wall_s': wall, 'finished_utc': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()), 'summary': summary})
     print(f'checkpoint in {out} (first loss {_loss(summary["first"])}, last {_loss(summary["last"])}, {wall:.1f} s)')

@@ -19,8 +19,8 @@ from rev_msgs_py.status import status_values
 class DemoObserver(Node):
     """Records camera frames, tcp positions, anchor plans and statuses; publishes the point."""
 
-    def __init__(self):
-        super().__init__('rev_demo')
+    def __init__(self, namespace: str = ''):
+        super().__init__('rev_demo', namespace=namespace)
         self.frames = []          # (time_s, rgb, tcp_trace_len, anchors, k)
         self.tcp = []             # (time_s, xyz)
         self.anchors = None

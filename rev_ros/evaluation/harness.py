@@ -1,31 +1,53 @@
-"""Evaluation harness behind `rev eval`: RePR, SuR and SmS per task, setting and method.
+"""Evaluation harness behind `rev eval`: RePR, SuR, SmS per task, setting and method.
 
-Settings (paper section 4 and appendix):
-    plain         the task with no referring point (SuR = task success)
-    via           a via-point sampled around the task's centroid (the `-via` task)
-    ood_0.1..0.4  OOD-yet-feasible: midpoint tcp-object, offset horizontally 0.1 .. 0.4 m
-    under_table   infeasible: below the table top
-    out_of_reach  infeasible: 2 m above the base
+Settings come from the registry of `sim_bridge.referring_points` (plain, via, ood_0.1..0.4,
+detour, under_table, out_of_reach, and whatever is registered there); the scene facts they
+need (IK reachability, the expert's executed path) from `rev_ros.evaluation.settings`.
 
-Methods: 'rev' (the local diffusion head) and the LDH replaced by 'linear', 'cubic' or
-'min_snap' interpolation; TPP ablation variants 'rev_tpp1', 'rev_tpp2', 'rev_tpp4' re-predict
-the temporal slot every 1, 2 or 4 anchor steps (plain 'rev' predicts it once per point).
+Methods (all through the same PolicyController and ArmServo, built by rev_core.methods.load_method):
+    rev                   ReV (LDH), TPP once per point
+    linear, cubic, min_snap   the LDH replaced by interpolation
+    rev_tpp1/2/4          TPP re-run every 1, 2, 4 anchor steps
+    none                  the ReV checkpoint with the point withheld (RePR floor)
+    guided                a DP without point conditioning, steered by guidance (dp checkpoint;
+                          ReV's GDH with the point withheld when no dp checkpoint is given)
+    dp_concat             the DP baseline, point concatenated (needs a dp checkpoint)
+
+Episodes run in worker processes (`workers`); each episode reseeds the policy's sampler with
+the scene seed and rebuilds the servo, so outcomes do not depend on the number of workers or
+on which worker ran which episode.
 """
-from dataclasses import asdict, dataclass
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-SETTINGS = ('plain', 'via', 'ood_0.1', 'ood_0.2', 'ood_0.3', 'ood_0.4', 'under_table', 'out_of_reach')
+from sim_bridge.referring_points import setting_names
+
+SETTINGS = setting_names()
 METHODS = {
-    'rev': dict(interpolator='ldh', tpp_every=None),
-    'linear': dict(interpolator='linear', tpp_every=None),
-    'cubic': dict(interpolator='cubic', tpp_every=None),
-    'min_snap': dict(interpolator='min_snap', tpp_every=None),
-    'rev_tpp1': dict(interpolator='ldh', tpp_every=1),
-    'rev_tpp2': dict(interpolator='ldh', tpp_every=2),
-    'rev_tpp4': dict(interpolator='ldh', tpp_every=4),
+    'rev': dict(method='rev'),
+    'linear': dict(method='linear'),
+    'cubic': dict(method='cubic'),
+    'min_snap': dict(method='min_snap'),
+    'rev_tpp1': dict(method='rev', tpp_every=1),
+    'rev_tpp2': dict(method='rev', tpp_every=2),
+    'rev_tpp4': dict(method='rev', tpp_every=4),
+    'none': dict(method='none'),
+    'guided': dict(method='guided'),
+    'dp_concat': dict(method='dp_concat'),
 }
+DP_METHODS = ('dp_concat',)  # need a dp_concat checkpoint; 'guided' prefers one
+BASELINE_SETTINGS = ('via', 'detour')
 EPSILON_M = 0.05
+Z95 = 1.959963984540054
+FAILURES = ('grasp_missed', 'dropped', 'placed_outside_target', 'time_out', 'point_missed', 'other')
+LIFTED_M = 0.02   # object raised this much above its start counts as lifted
+CLOSED_BELOW_M = 0.04  # commanded opening below this is 'closed'
 
 
 @dataclass
@@ -38,9 +60,15 @@ class EpisodeOutcome:
         method: one of METHODS.
         seed: scene seed.
         task_success: the task's own success check at the end.
-        min_distance_m: closest tcp approach to the referring point (None for 'plain').
+        min_distance_m: closest tcp approach to the referring point(s) (the largest over several
+            points; None for 'plain').
         tcp_path: (T, 3) executed tcp positions at the control rate.
         dt: control period, s.
+        failure: None for a success (task and point), else one of FAILURES.
+        grasp_offset_m: tcp-object distance when the gripper first closed (None if it never did).
+        points: (M, 3) referring points of the episode.
+        rep: repeat index: the sampler noise of repeat r > 0 is seeded with (seed, r) instead
+            of seed (`rev eval --repeats`, for the trajectory figure).
     """
 
     task: str
@@ -51,74 +79,298 @@ class EpisodeOutcome:
     min_distance_m: float | None
     tcp_path: np.ndarray
     dt: float
+    failure: str | None = None
+    grasp_offset_m: float | None = None
+    points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    rep: int = 0
 
 
-def referring_point_for(setting: str, task, tcp, object_position, seed: int):
-    """The referring point (3,) of `setting` for a scene, or None for 'plain'."""
-    from sim_bridge import referring_points as rp
-    if setting == 'plain':
+# ------------------------------------------------------------------------------ failures
+@dataclass
+class EpisodeTrace:
+    """What the failure classification looks at (all at the control rate unless noted).
+
+    Args:
+        kind: task kind ('pick_place', 'lift', 'push').
+        tcp: (T, 3) tcp positions, m.
+        target_opening: (S,) commanded gripper openings per control step, m.
+        object_start: (3,) object centre at the start, m.
+        object_path: (C, 3) object centre at every chunk boundary and at the end, m.
+        object_end: (3,) object centre at the end, m.
+        finished: the policy emitted its last segment within the step limit.
+        task_success: the task's own rule.
+        point_ok: every referring point reached (True without points).
+    """
+
+    kind: str
+    tcp: np.ndarray
+    target_opening: np.ndarray
+    object_start: np.ndarray
+    object_path: np.ndarray
+    object_end: np.ndarray
+    finished: bool
+    task_success: bool
+    point_ok: bool
+
+
+def grasp_offset(trace: EpisodeTrace) -> float | None:
+    """tcp-object distance (m) at the first closing command, None when it never closes."""
+    closed = np.flatnonzero(np.asarray(trace.target_opening) < CLOSED_BELOW_M)
+    if trace.kind == 'push' or not len(closed):
         return None
-    if setting == 'via':
-        return np.asarray(rp.via_point(task, rp.via_rng(seed), tcp, object_position))
-    if setting.startswith('ood_'):
-        offset = float(setting.split('_')[1])
-        return np.asarray(rp.ood_points(tcp, object_position, offsets=(offset,))[0])
-    infeasible = rp.infeasible_points(object_position)
-    key = 'under_table' if setting == 'under_table' else 'out_of_reach'
-    return np.asarray(infeasible[key])
+    tcp = trace.tcp[min(int(closed[0]), len(trace.tcp) - 1)]
+    return float(np.linalg.norm(tcp - trace.object_start))
 
 
-def default_grid():
-    """(method, setting) pairs of the full evaluation: ReV on every setting, the interpolation
-    baselines and the TPP-frequency ablation on the `via` setting."""
+def classify_failure(trace: EpisodeTrace) -> str | None:
+    """None for a success, else the first failure that explains it (FAILURES order).
+
+    grasp_missed: the object was never lifted (push: never moved 1 cm); dropped: lifted, then
+    back near its start height while the gripper was still commanded closed (lift: not held
+    at the end); placed_outside_target: released or pushed but not in the target;
+    time_out: the policy had not finished within the step limit; point_missed: the task
+    succeeded but a referring point was not reached.
+    """
+    if trace.task_success and trace.point_ok:
+        return None
+    if trace.task_success:
+        return 'point_missed'
+    if not trace.finished:
+        return 'time_out'
+    z0, path = trace.object_start[2], np.vstack([trace.object_path, trace.object_end[None]])
+    if trace.kind == 'push':
+        moved = np.linalg.norm(path[:, :2] - trace.object_start[:2], axis=1).max()
+        return 'grasp_missed' if moved < 0.01 else 'placed_outside_target'
+    lifted = path[:, 2] > z0 + LIFTED_M
+    if not lifted.any():
+        return 'grasp_missed'
+    if trace.kind == 'lift':
+        return 'dropped'
+    still_closed = float(np.asarray(trace.target_opening)[-1]) < CLOSED_BELOW_M
+    fell = trace.object_end[2] < z0 + 0.5 * LIFTED_M
+    return 'dropped' if fell and still_closed else 'placed_outside_target'
+
+
+# ------------------------------------------------------------------------------ grid
+def default_grid(dp_available: bool = True):
+    """(method, setting) pairs of the full evaluation: ReV on every setting; the baselines
+    (interpolators, none, guided, dp_concat when a dp checkpoint exists) on via and detour;
+    the TPP-frequency ablation on via."""
     grid = [('rev', s) for s in SETTINGS]
-    grid += [(m, 'via') for m in METHODS if m != 'rev']
+    for m in ('linear', 'cubic', 'min_snap', 'none', 'guided') + (DP_METHODS if dp_available else ()):
+        grid += [(m, s) for s in BASELINE_SETTINGS]
+    grid += [(m, 'via') for m in ('rev_tpp1', 'rev_tpp2', 'rev_tpp4')]
     return grid
 
 
-def run_in_process(task_name: str, checkpoint, seeds, grid, progress: bool = True):
-    """Evaluate (method, setting) pairs of `grid` on `seeds` in the fast in-process path.
+def referring_point_for(setting: str, task, tcp, object_position, seed: int):
+    """The first referring point (3,) of `setting` for a scene without IK/expert facts, or None.
+
+    Kept for callers that only have positions; settings that need reachability or the
+    expert's path (ood_*, detour) must go through rev_ros.evaluation.settings.SceneSettings.
+    """
+    from sim_bridge.referring_points import SceneFacts, make_setting
+    pose = np.concatenate([np.asarray(tcp, dtype=float)[:3], [0, 0, 0, 1]])
+    return make_setting(setting, SceneFacts(task, seed, pose, np.asarray(object_position, dtype=float))).point
+
+
+# ------------------------------------------------------------------------------ workers
+@dataclass
+class EvalSpec:
+    """Everything a worker needs to run episodes.
+
+    Args:
+        task: task name.
+        checkpoint: ReV checkpoint directory.
+        dp_checkpoint: dp_concat checkpoint directory or None.
+        guidance_scale: guidance step size of `guided`.
+        cache_dir: expert path cache root (None: no disk cache).
+    """
+
+    task: str
+    checkpoint: str
+    dp_checkpoint: str | None = None
+    guidance_scale: float = 0.5
+    cache_dir: str | None = 'out/cache/expert_paths'
+
+
+class EpisodeRunner:
+    """One world, IK and policy cache; runs (method, setting, seed) jobs independently."""
+
+    def __init__(self, spec: EvalSpec):
+        import torch
+
+        from rev_ros.arm.kinematics import PiperKinematics
+        from rev_ros.evaluation.settings import SceneSettings
+        from sim_bridge.tasks import load_task
+        from sim_bridge.world import SimWorld
+        torch.set_num_threads(1)
+        self.spec = spec
+        self.task = load_task(spec.task)
+        self.world = SimWorld(self.task)
+        self.kin = PiperKinematics()
+        self.settings = SceneSettings(self.task, spec.cache_dir)
+        self.policies = {}
+
+    def close(self):
+        self.world.close()
+
+    def checkpoint_for(self, method: str) -> str:
+        """The checkpoint a method runs on (guided: the dp one when given)."""
+        if method in DP_METHODS or (METHODS[method]['method'] == 'guided' and self.spec.dp_checkpoint):
+            if not self.spec.dp_checkpoint:
+                raise ValueError(f'method {method} needs --dp-checkpoint (a `rev train --method dp_concat` run)')
+            return self.spec.dp_checkpoint
+        return self.spec.checkpoint
+
+    def policy(self, method: str):
+        if method not in self.policies:
+            from rev_core.methods import load_method
+            kw = dict(METHODS[method])
+            name = kw.pop('method')
+            if name == 'guided':
+                kw['guidance_scale'] = self.spec.guidance_scale
+            self.policies[method] = load_method(self.checkpoint_for(method), name, **kw)
+        return self.policies[method]
+
+    def run(self, job) -> EpisodeOutcome:
+        """job = (method, setting, seed[, rep]) -> EpisodeOutcome."""
+        from rev_ros.arm.servo import ArmServo, ServoConfig
+        from rev_ros.rollout.inprocess import run_episode
+        from rev_ros.rollout.policy_controller import PolicyController
+        method, setting, seed = job[:3]
+        rep = int(job[3]) if len(job) > 3 else 0
+        spec = self.settings.setting(setting, self.world, seed)
+        if spec.motion is not None:
+            raise NotImplementedError(f'setting {setting}: moving points are not run by the harness yet')
+        policy = self.policy(method)
+        _reseed(policy, seed if rep == 0 else seed * 1000 + rep)
+        controller = PolicyController(policy)
+        points = np.asarray(spec.points, dtype=float).reshape(-1, 3)
+        controller.set_referring_points(list(points))  # [] clears what a cached policy kept from its last episode
+        servo = ArmServo(ServoConfig(rate_hz=self.world.sim.physics_hz), self.kin)
+        objects = []  # object centre before every chunk (the first one: at the start)
+
+        def on_chunk(chunk, obs):
+            objects.append(self.world.object_position())
+        result = run_episode(self.world, controller, servo, seed,
+                             referring_point=points[0] if len(points) == 1 else None, on_chunk=on_chunk)
+        start_obj = objects[0] if objects else self.world.object_position()
+        outcome = self._outcome(method, setting, seed, result, controller, points, start_obj, objects)
+        outcome.rep = rep
+        return outcome
+
+    def _outcome(self, method, setting, seed, result, controller, points, start_obj, objects):
+        tcp = np.asarray(result.tcp_positions, dtype=float)
+        if len(points) == 0:
+            dist = None
+        elif len(points) == 1 and result.min_distance_to_point is not None:
+            dist = float(result.min_distance_to_point)
+        else:
+            dist = float(max(np.min(np.linalg.norm(tcp - p, axis=1)) for p in points))
+        end_obj = self.world.object_position()
+        trace = EpisodeTrace(self.task.kind, tcp, np.asarray(result.target_gripper, dtype=float), start_obj,
+                             np.asarray(objects).reshape(-1, 3), end_obj, bool(controller.done),
+                             bool(result.task_success), dist is None or dist <= EPSILON_M)
+        return EpisodeOutcome(self.task.name, setting, method, int(seed), bool(result.task_success), dist,
+                              tcp.astype(np.float32), float(self.task.dt), classify_failure(trace),
+                              grasp_offset(trace), points)
+
+
+def _reseed(policy, seed: int) -> None:
+    """Reset the sampler noise of a policy (or the policy it wraps) to the scene seed."""
+    inner = getattr(policy, 'policy', policy)
+    inner.generator.manual_seed(int(seed))
+
+
+_RUNNER = None
+
+
+def _worker_init(spec: EvalSpec) -> None:
+    global _RUNNER
+    os.environ.setdefault('OMP_NUM_THREADS', '1')
+    _RUNNER = EpisodeRunner(spec)
+
+
+def _worker_run(indexed_job):
+    index, job = indexed_job
+    return index, _RUNNER.run(job)
+
+
+def run_in_process(task_name: str, checkpoint, seeds, grid, progress: bool = True, workers: int = 1,
+                   dp_checkpoint=None, guidance_scale: float = 0.5, cache_dir='out/cache/expert_paths',
+                   repeats: int = 1):
+    """Evaluate (method, setting) pairs of `grid` on `seeds` in the in-process path.
+
+    Args:
+        task_name: task.
+        checkpoint: ReV checkpoint directory.
+        seeds: scene seeds.
+        grid: (method, setting) pairs.
+        progress: tqdm bar with episodes/s.
+        workers: worker processes (1 = this process).
+        dp_checkpoint: dp_concat checkpoint (for dp_concat, and guided when given).
+        guidance_scale: guided's step size.
+        cache_dir: expert path cache (None: no disk cache).
+        repeats: runs per (method, setting, seed) with different sampler noise (rows then
+            count every run; meant for the trajectory figure, not for the tables).
 
     Returns:
-        A list of EpisodeOutcome, one per (method, setting, seed).
+        A list of EpisodeOutcome in (method, setting, seed, rep) order of the grid and seeds.
     """
     from tqdm import tqdm
-
-    from rev_core.policy import RevPolicy
-    from rev_ros.rollout.inprocess import run_episode
-    from rev_ros.arm.kinematics import PiperKinematics
-    from rev_ros.rollout.policy_controller import PolicyController
-    from rev_ros.arm.servo import ArmServo, ServoConfig
-    from sim_bridge.tasks import load_task
-    from sim_bridge.world import SimWorld
-    task = load_task(task_name)
-    world = SimWorld(task)
-    kin = PiperKinematics()
-    outcomes = []
-    jobs = [(m, s, seed) for m, s in grid for seed in seeds]
-    bar = tqdm(jobs, desc=f'eval {task_name}', unit='ep', disable=not progress)
-    policies = {}
+    spec = EvalSpec(task_name, str(checkpoint), None if dp_checkpoint is None else str(dp_checkpoint),
+                    guidance_scale, None if cache_dir is None else str(cache_dir))
+    jobs = [(m, s, int(seed), r) for m, s in grid for seed in seeds for r in range(max(1, repeats))]
+    outcomes = [None] * len(jobs)
+    bar = tqdm(total=len(jobs), desc=f'eval {task_name} ({workers} worker{"s" if workers > 1 else ""})',
+               unit='ep', disable=not progress)
+    t0 = time.perf_counter()
     try:
-        for method, setting, seed in bar:
-            if method not in policies:
-                policies[method] = RevPolicy.from_checkpoint(checkpoint, **METHODS[method])
-            world.reset(seed)
-            point = referring_point_for(setting, task, world.tcp_pose()[:3], world.object_position(), seed)
-            controller = PolicyController(policies[method])
-            controller.referring_point = point
-            servo = ArmServo(ServoConfig(rate_hz=world.sim.physics_hz), kin)
-            result = run_episode(world, controller, servo, seed, referring_point=point)
-            outcomes.append(EpisodeOutcome(task_name, setting, method, seed, bool(result.task_success),
-                                           result.min_distance_to_point, np.asarray(result.tcp_positions),
-                                           float(task.dt)))
-            bar.set_postfix(method=method, setting=setting)
+        for index, outcome in _results(spec, jobs, workers):
+            outcomes[index] = outcome
+            bar.update(1)
+            bar.set_postfix(method=outcome.method, setting=outcome.setting)
     finally:
-        world.close()
+        bar.close()
+    if progress:
+        wall = time.perf_counter() - t0
+        print(f'{len(jobs)} episodes in {wall:.1f} s ({len(jobs) / max(wall, 1e-9):.2f} episodes/s, {workers} workers)')
     return outcomes
 
 
+def _results(spec, jobs, workers):
+    """(index, EpisodeOutcome) as episodes finish."""
+    if workers <= 1:
+        runner = EpisodeRunner(spec)
+        try:
+            for index, job in enumerate(jobs):
+                yield index, runner.run(job)
+        finally:
+            runner.close()
+        return
+    import multiprocessing as mp
+    with mp.get_context('spawn').Pool(workers, initializer=_worker_init, initargs=(spec,)) as pool:
+        yield from pool.imap_unordered(_worker_run, list(enumerate(jobs)), chunksize=1)
+
+
+# ------------------------------------------------------------------------------ summary
+def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval (lo, hi) of a binomial proportion; (0, 1) for n = 0."""
+    if n == 0:
+        return 0.0, 1.0
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    lo = 0.0 if successes == 0 else max(0.0, centre - half)
+    hi = 1.0 if successes == n else min(1.0, centre + half)
+    return lo, hi
+
+
 def summarise(outcomes, sms_lambda: float):
-    """Rows {task, setting, method, episodes, RePR, SuR, SmS, jerk} over grouped outcomes."""
+    """Rows {task, setting, method, episodes, RePR (+ RePR_ci), SuR (+ SuR_ci), SmS, jerk,
+    mean_min_distance_m, failures {name: count}} over grouped outcomes."""
     from rev_core import metrics
     groups = {}
     for o in outcomes:
@@ -126,19 +378,29 @@ def summarise(outcomes, sms_lambda: float):
     rows = []
     for (task, setting, method), group in groups.items():
         has_point = group[0].min_distance_m is not None
+        n = len(group)
         dist = np.array([o.min_distance_m if has_point else 0.0 for o in group])
         succ = np.array([o.task_success for o in group], dtype=bool)
         paths = [o.tcp_path for o in group]
         reached = dist <= EPSILON_M
         ok = reached & succ
+        failures = {name: 0 for name in FAILURES}
+        for o in group:
+            if o.failure is not None:
+                failures[o.failure] = failures.get(o.failure, 0) + 1
+        offsets = [o.grasp_offset_m for o in group if o.failure == 'grasp_missed' and o.grasp_offset_m is not None]
         rows.append({
-            'task': task, 'setting': setting, 'method': method, 'episodes': len(group),
+            'task': task, 'setting': setting, 'method': method, 'episodes': n,
             'RePR': float(np.mean(reached)) if has_point else None,
+            'RePR_ci': list(wilson_interval(int(reached.sum()), n)) if has_point else None,
             'SuR': float(np.mean(ok)),
+            'SuR_ci': list(wilson_interval(int(ok.sum()), n)),
             'SmS': (float(np.mean([metrics.smoothness(p, sms_lambda) for p, k in zip(paths, ok) if k]))
                     if ok.any() else None),
             'jerk': float(np.mean([metrics.rms_jerk(p, group[0].dt) for p in paths])),
             'mean_min_distance_m': float(np.mean(dist)) if has_point else None,
+            'failures': {k: v for k, v in failures.items() if v},
+            'mean_grasp_miss_offset_m': float(np.mean(offsets)) if offsets else None,
         })
     return rows
 
@@ -147,18 +409,57 @@ def _pct(x):
     return '-' if x is None else f'{100 * x:.0f}%'
 
 
+def _pct_ci(x, ci):
+    return '-' if x is None else f'{100 * x:.0f}% ({100 * ci[0]:.0f}-{100 * ci[1]:.0f})'
+
+
+def _failures(counts: dict, grasp_offset_m=None) -> str:
+    """'grasp 6 (2.1 cm) point 1': counts per failure, the mean tcp-object offset of the missed grasps."""
+    short = {'grasp_missed': 'grasp', 'dropped': 'drop', 'placed_outside_target': 'place', 'time_out': 'time',
+             'point_missed': 'point', 'other': 'other'}
+    parts = []
+    for k, v in counts.items():
+        extra = f' ({100 * grasp_offset_m:.1f} cm)' if k == 'grasp_missed' and grasp_offset_m is not None else ''
+        parts.append(f'{short.get(k, k)} {v}{extra}')
+    return ' '.join(parts) or '-'
+
+
 def markdown_table(rows) -> str:
-    """The rows as a Markdown table."""
-    lines = ['| task | setting | method | episodes | RePR | SuR | SmS | RMS jerk (m/s^3) | mean min dist (cm) |',
-             '|---|---|---|---:|---:|---:|---:|---:|---:|']
+    """The rows as a Markdown table (RePR and SuR with their Wilson 95% intervals; failures as counts,
+    grasp misses with their mean tcp-object offset when the gripper closed)."""
+    lines = ['| task | setting | method | episodes | RePR (95% CI) | SuR (95% CI) | SmS | RMS jerk (m/s^3) '
+             '| mean min dist (cm) | failures |',
+             '|---|---|---|---:|---:|---:|---:|---:|---:|---|']
     for r in rows:
         sms = '-' if r['SmS'] is None or not np.isfinite(r['SmS']) else f'{r["SmS"]:.4f}'
         dist = '-' if r['mean_min_distance_m'] is None else f'{100 * r["mean_min_distance_m"]:.1f}'
-        lines.append(f'| {r["task"]} | {r["setting"]} | {r["method"]} | {r["episodes"]} | {_pct(r["RePR"])} | '
-                     f'{_pct(r["SuR"])} | {sms} | {r["jerk"]:.2f} | {dist} |')
+        lines.append(f'| {r["task"]} | {r["setting"]} | {r["method"]} | {r["episodes"]} | '
+                     f'{_pct_ci(r["RePR"], r.get("RePR_ci") or (0, 1))} | {_pct_ci(r["SuR"], r.get("SuR_ci") or (0, 1))} | '
+                     f'{sms} | {r["jerk"]:.2f} | {dist} | '
+                     f'{_failures(r.get("failures", {}), r.get("mean_grasp_miss_offset_m"))} |')
     return '\n'.join(lines)
 
 
 def outcome_records(outcomes):
-    """JSON-friendly dicts of the outcomes (paths dropped)."""
-    return [{k: v for k, v in asdict(o).items() if k != 'tcp_path'} for o in outcomes]
+    """JSON-friendly dicts of the outcomes (paths in the sidecar, see `save_paths`)."""
+    out = []
+    for o in outcomes:
+        d = {k: v for k, v in asdict(o).items() if k not in ('tcp_path', 'points')}
+        d['points'] = np.asarray(o.points).tolist()
+        out.append(d)
+    return out
+
+
+def path_key(method: str, setting: str, seed: int, rep: int = 0) -> str:
+    """Key of an episode's tcp path in the paths sidecar ('method|setting|seed', '|rep' for rep > 0)."""
+    return f'{method}|{setting}|{int(seed)}' + (f'|{int(rep)}' if rep else '')
+
+
+def save_paths(path, outcomes) -> None:
+    """Write every tcp path (T, 3) and the points (M, 3) into an .npz sidecar."""
+    arrays = {}
+    for o in outcomes:
+        key = path_key(o.method, o.setting, o.seed, o.rep)
+        arrays['tcp:' + key] = np.asarray(o.tcp_path, dtype=np.float32)
+        arrays['points:' + key] = np.asarray(o.points, dtype=np.float32).reshape(-1, 3)
+    np.savez_compressed(path, **arrays)

@@ -1,6 +1,8 @@
 """`rev eval` end to end: the grid from the arguments, the episodes (in-process or through the
 nodes), the summary rows, and results.json / results.md."""
 import json
+import shlex
+import sys
 import time
 from pathlib import Path
 
@@ -8,10 +10,22 @@ from rev_ros.evaluation import harness as evaluation
 from rev_ros.evaluation.harness import METHODS, SETTINGS, default_grid
 
 
-def grid_from_args(args):
+PATHS_FILE = 'results_paths.npz'
+
+
+def dp_checkpoint_for(args):
+    """--dp-checkpoint, else the bundled checkpoints/<task>_dp_concat when it exists, else None."""
+    from rev_ros.paths import checkpoint_path
+    if getattr(args, 'dp_checkpoint', ''):
+        return Path(args.dp_checkpoint)
+    bundled = checkpoint_path(f'{args.task}_dp_concat')
+    return bundled if (bundled / 'method.json').is_file() else None
+
+
+def grid_from_args(args, dp_available: bool = True):
     """(method, setting) pairs asked for on the command line (default: the full grid)."""
     if args.settings is None and args.methods is None:
-        return default_grid()
+        return default_grid(dp_available)
     settings = args.settings or list(SETTINGS)
     methods = args.methods or ['rev']
     for name in settings:
@@ -28,25 +42,45 @@ def evaluate(args) -> int:
     from rev_ros.paths import checkpoint_path
     checkpoint = Path(args.checkpoint) if args.checkpoint else checkpoint_path(args.task)
     seeds = list(range(args.seed0, args.seed0 + args.episodes))
-    grid = grid_from_args(args)
+    dp_checkpoint = dp_checkpoint_for(args)
+    grid = grid_from_args(args, dp_checkpoint is not None)
+    if dp_checkpoint is None and any(m in evaluation.DP_METHODS for m, _ in grid):
+        raise SystemExit('rev eval: dp_concat needs --dp-checkpoint (train one with `rev train --method dp_concat`)')
+    workers = max(1, int(getattr(args, 'workers', 1) or 1))
     start = time.perf_counter()
-    if args.ros:
-        from rev_ros.evaluation.through_nodes import run_through_nodes
-        outcomes = run_through_nodes(args.task, checkpoint, seeds, grid)
-    else:
-        outcomes = evaluation.run_in_process(args.task, checkpoint, seeds, grid)
+    from rev_core.checkpoint import CheckpointError
+    from rev_core.policy import RevPolicy
+    try:
+        RevPolicy.from_checkpoint(checkpoint)  # fail before any progress output
+        if args.ros:
+            from rev_ros.evaluation.through_nodes import run_through_nodes
+            outcomes = run_through_nodes(args.task, checkpoint, seeds, grid, dp_checkpoint=dp_checkpoint)
+        else:
+            outcomes = evaluation.run_in_process(args.task, checkpoint, seeds, grid, workers=workers,
+                                                 dp_checkpoint=dp_checkpoint,
+                                                 guidance_scale=getattr(args, 'guidance_scale', 0.5),
+                                                 repeats=getattr(args, 'repeats', 1))
+    except CheckpointError as err:  # one clear line, no traceback
+        print(f'rev eval: unusable checkpoint: {err}', file=sys.stderr)
+        return 1
     rows = evaluation.summarise(outcomes, args.sms_lambda)
     table = evaluation.markdown_table(rows)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     meta = {'task': args.task, 'checkpoint': str(checkpoint), 'seeds': seeds, 'path': 'ros' if args.ros else 'in-process',
             'sms_lambda_m': args.sms_lambda, 'epsilon_m': evaluation.EPSILON_M,
-            'wall_s': round(time.perf_counter() - start, 1)}
+            'wall_s': round(time.perf_counter() - start, 1), 'workers': workers,
+            'repeats': getattr(args, 'repeats', 1),
+            'dp_checkpoint': None if dp_checkpoint is None else str(dp_checkpoint),
+            'guided_on': 'dp_concat checkpoint' if dp_checkpoint is not None else 'ReV checkpoint (GDH, point withheld)',
+            'guidance_scale': getattr(args, 'guidance_scale', 0.5), 'paths_file': PATHS_FILE,
+            'command': 'rev ' + shlex.join(sys.argv[1:])}
     (out / 'results.json').write_text(json.dumps({'meta': meta, 'rows': rows,
                                                   'episodes': evaluation.outcome_records(outcomes)}, indent=2))
+    evaluation.save_paths(out / PATHS_FILE, outcomes)
     header = (f'Checkpoint `{checkpoint}`, task `{args.task}`, seeds {seeds[0]}..{seeds[-1]} '
               f'({len(seeds)} episodes per row), {meta["path"]} path, SmS lambda {args.sms_lambda} m.\n\n')
     (out / 'results.md').write_text(header + table + '\n')
     print(header + table)
-    print(f'\nwritten: {out / "results.json"}, {out / "results.md"} ({meta["wall_s"]} s)')
+    print(f'\nwritten: {out / "results.json"}, {out / "results.md"}, {out / PATHS_FILE} ({meta["wall_s"]} s)')
     return 0

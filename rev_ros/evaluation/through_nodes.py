@@ -6,13 +6,17 @@ import tempfile
 import numpy as np
 from tqdm import tqdm
 
-from rev_ros.evaluation.harness import METHODS, EpisodeOutcome, referring_point_for
+from rev_ros.evaluation.harness import EPSILON_M, METHODS, EpisodeOutcome
 
 
 def _policy_args(checkpoint, method: str) -> list:
     spec = METHODS[method]
-    args = ['-p', f'checkpoint:={checkpoint}', '-p', 'auto_start:=false', '-p', f'interpolator:={spec["interpolator"]}']
-    if spec['tpp_every']:
+    name = spec['method']
+    interpolator = name if name in ('linear', 'cubic', 'min_snap') else 'ldh'
+    args = ['-p', f'checkpoint:={checkpoint}', '-p', 'auto_start:=false', '-p', f'interpolator:={interpolator}']
+    if name not in ('rev', 'linear', 'cubic', 'min_snap'):
+        args += ['-p', f'method:={name}']
+    if spec.get('tpp_every'):
         args += ['-p', f'tpp_every:={spec["tpp_every"]}']
     return args
 
@@ -55,21 +59,30 @@ def run_ros_episode(task_name: str, seed: int, checkpoint, method: str, point, t
         rclpy.try_shutdown()
 
 
-def run_through_nodes(task_name: str, checkpoint, seeds, grid, progress: bool = True):
-    """Evaluate (method, setting) pairs on seeds through the nodes; list of EpisodeOutcome."""
+def run_through_nodes(task_name: str, checkpoint, seeds, grid, progress: bool = True, dp_checkpoint=None):
+    """Evaluate (method, setting) pairs on seeds through the nodes; list of EpisodeOutcome.
+
+    dp_concat (and guided, when given) run on `dp_checkpoint` through policy_node's `method`.
+    """
+    from rev_ros.evaluation.settings import SceneSettings
     from sim_bridge.tasks import load_task
     from sim_bridge.world import SimWorld
     task = load_task(task_name)
     world = SimWorld(task)
+    settings = SceneSettings(task)
     outcomes = []
     try:
         for method, setting, seed in tqdm([(m, s, x) for m, s in grid for x in seeds], desc='eval --ros',
                                           unit='ep', disable=not progress):
-            world.reset(seed)
-            point = referring_point_for(setting, task, world.tcp_pose()[:3], world.object_position(), seed)
-            success, path = run_ros_episode(task_name, seed, checkpoint, method, point)
+            point = settings.setting(setting, world, seed).point
+            name = METHODS[method]['method']
+            ckpt = dp_checkpoint if dp_checkpoint and name in ('dp_concat', 'guided') else checkpoint
+            success, path = run_ros_episode(task_name, seed, ckpt, method, point)
             dist = None if point is None or not len(path) else float(np.min(np.linalg.norm(path - point, axis=1)))
-            outcomes.append(EpisodeOutcome(task_name, setting, method, seed, success, dist, path, float(task.dt)))
+            reached = dist is None or dist <= EPSILON_M
+            failure = None if success and reached else ('point_missed' if success else 'other')  # no object trace here
+            outcomes.append(EpisodeOutcome(task_name, setting, method, seed, success, dist, path, float(task.dt),
+                                           failure, None, np.zeros((0, 3)) if point is None else point.reshape(1, 3)))
     finally:
         world.close()
     return outcomes

@@ -22,8 +22,10 @@ from rev_msgs_py.errors import MessageError
 from rev_msgs_py.joint_state import build_joint_state, joint_positions
 from rev_msgs_py.status import make_status
 from rev_ros.arm import robot
+from rev_ros.arm.gripper import GripperRamp
 from rev_ros.arm.motion import MOTION_LIMITS_FILE
-from rev_ros.nodes.params import declare_from_dataclass, run_node
+from rev_msgs_py.params import declare_from_dataclass, watch_parameters
+from rev_ros.nodes.params import run_node
 from rev_ros.arm.servo import (REJECTED, STATUS_HOLDING, STATUS_OK, ArmServo, ServoConfig,
                            clamp_gripper)
 
@@ -31,6 +33,10 @@ NODE_NAME = 'ik_node'
 COMMAND_NAMES = list(robot.ARM_JOINTS) + [robot.GRIPPER_JOINT]
 LEVEL_OF_STATUS = {STATUS_OK: 'ok', STATUS_HOLDING: 'ok'}  # rejections 'error', the rest 'warn'
 WARN_THROTTLE_S = 1.0
+# Live on `ros2 param set`: the servo's LIVE_FIELDS; everything else needs a restart.
+LIVE = ('target_timeout_s', 'workspace_min', 'workspace_max', 'reach_radius_m', 'resync_threshold_rad')
+RANGES = {'rate_hz': (10.0, 1000.0), 'status_rate_hz': (0.1, 100.0), 'target_timeout_s': (0.01, 10.0),
+          'reach_radius_m': (0.05, 2.0), 'resync_threshold_rad': (0.001, 3.2), 'spin_margin_s': (0.0, 0.01)}
 
 
 @dataclass
@@ -52,7 +58,8 @@ class IkNodeConfig:
         workspace_max: upper corner, m.
         reach_radius_m: targets farther from the shoulder are reported unreachable.
         resync_threshold_rad: while holding, a measured joint farther than this from the command
-            (e.g. after a simulator reset) restarts the servo from the measured joints.
+            (e.g. after a simulator reset, once the plausibility gate confirmed it) makes the
+            command ramp to the measured joints within the motion limits.
         precise_timing: run the command cycle on its own thread against absolute deadlines
             (sleep, then a short spin for the last `spin_margin_s`) instead of an rclpy timer,
             whose period jitter in Python is several ms.
@@ -81,7 +88,8 @@ class IkNodeConfig:
         return ServoConfig(rate_hz=self.rate_hz, target_timeout_s=self.target_timeout_s,
                            frame=self.base_frame, workspace_min=tuple(self.workspace_min),
                            workspace_max=tuple(self.workspace_max),
-                           reach_radius_m=self.reach_radius_m, limits_file=self.limits_file)
+                           reach_radius_m=self.reach_radius_m, limits_file=self.limits_file,
+                           resync_threshold_rad=self.resync_threshold_rad)
 
 
 class IkNode(Node):
@@ -89,11 +97,13 @@ class IkNode(Node):
 
     def __init__(self):
         super().__init__(NODE_NAME)
-        self.cfg = declare_from_dataclass(self, IkNodeConfig())
+        read_only = tuple(f for f in IkNodeConfig.__dataclass_fields__ if f not in LIVE)
+        self.cfg = declare_from_dataclass(self, IkNodeConfig(), read_only=read_only, ranges=RANGES)
         self.servo = ArmServo(self.cfg.servo_config())
-        self.gripper_m = None  # set from the first joint state, then by gripper commands
-        self.started = False
+        watch_parameters(self, lambda: self.cfg, self._apply_config, _check_config)
+        self.gripper = GripperRamp(1.0 / self.cfg.rate_hz)  # starts at the first measured opening
         self.q_measured = None
+        self._last_warn = {}
         self._last_status = None
         self._last_status_time = -np.inf
         self.counts = {'accepted': 0, 'rejected': 0}
@@ -105,18 +115,35 @@ class IkNode(Node):
                                  qos.STATE)
         self.lock = threading.Lock()
         if self.cfg.precise_timing:
-            self.loop = CommandLoop(self._locked_cycle, 1.0 / self.cfg.rate_hz, self.cfg.spin_margin_s)
+            self.loop = CommandLoop(self._locked_cycle, 1.0 / self.cfg.rate_hz, self.cfg.spin_margin_s,
+                                    alive=self.context.ok)
         else:
             self.timer = self.create_timer(1.0 / self.cfg.rate_hz, self._locked_cycle)
         self.get_logger().info(
             f'servoing {self.cfg.target_topic} -> {self.cfg.command_topic} at {self.cfg.rate_hz} Hz; '
             f'waiting for {self.cfg.joint_states_topic}')
 
+    def _apply_config(self, cfg) -> None:
+        """A validated live change: the servo takes it at the next cycle."""
+        with self.lock:
+            self.servo.reconfigure(cfg.servo_config())
+            self.cfg = cfg
+
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _warn(self, text: str) -> None:
-        self.get_logger().warning(text, throttle_duration_sec=WARN_THROTTLE_S)
+    @property
+    def started(self) -> bool:
+        """True once consistent joint states started the servo (commands flow from then on)."""
+        return self.servo.started
+
+    def _warn(self, text: str, key: str = '') -> None:
+        """Warning throttled per kind (key, default the first word) to one per WARN_THROTTLE_S."""
+        key = key or text.split(' ', 1)[0]
+        now = time.monotonic()
+        if now - self._last_warn.get(key, -np.inf) >= WARN_THROTTLE_S:
+            self._last_warn[key] = now
+            self.get_logger().warning(text)
 
     def _locked_cycle(self) -> None:
         with self.lock:
@@ -135,25 +162,25 @@ class IkNode(Node):
 
     def _on_joint_state(self, msg: JointState) -> None:
         try:
+            if robot.DRIVER_JOINT_NAMES[0] in msg.name:
+                raise MessageError(f'driver-style names {list(msg.name)} (joint0..joint6 are shifted '
+                                   f'by one): expected {list(robot.ARM_JOINTS)}')
             q = joint_positions(msg, robot.ARM_JOINTS)
         except MessageError as err:
             self._warn(f'ignoring joint state: {err}')
             return
+        was_started = self.started
+        verdict = self.servo.observe_joints(q, self._now())
+        if not verdict.accepted:
+            self._warn(f'ignoring joint state: {verdict.reason}')
+            return
         self.q_measured = q
-        if self.gripper_m is None:
-            self.gripper_m = _measured_gripper(msg)
-        if not self.started:
-            self.servo.reset(q)
-            self.started = True
-            self.get_logger().info(f'first joint state: starting at q={np.round(q, 3).tolist()}')
-        elif self._holding_far_from(q):
-            self.get_logger().warning('measured joints moved away while holding: resyncing servo')
-            self.servo.reset(q)
-
-    def _holding_far_from(self, q) -> bool:
-        gen = self.servo.generator
-        return (gen.stopping and gen.at_rest
-                and float(np.max(np.abs(q - gen.q))) > self.cfg.resync_threshold_rad)
+        if not was_started:
+            self.gripper.reset(_measured_gripper(msg))
+            self.get_logger().info(f'first joint states: starting at q={np.round(q, 3).tolist()}')
+        elif verdict.jumped:
+            # an ordinary /sim/reset or a restarted driver: expected, so INFO (the status says it too)
+            self.get_logger().info(f'measured {verdict.reason}; the command ramps, it does not jump')
 
     def on_target(self, msg: PoseStamped) -> None:
         """Hand a tcp target to the servo (it validates); warn on rejection."""
@@ -171,9 +198,15 @@ class IkNode(Node):
     def on_gripper(self, msg: Float64) -> None:
         """Store the gripper opening, clipped to 0 .. 0.08 m; NaN/inf are rejected."""
         try:
-            self.gripper_m = clamp_gripper(msg.data)
-        except ValueError as err:
-            self._warn(f'gripper command rejected (invalid_input): {err}')
+            opening = clamp_gripper(msg.data)
+        except (TypeError, ValueError) as err:
+            self._warn(f'gripper command rejected (invalid_input): {err}', 'gripper_rejected')
+            return
+        if opening != msg.data:
+            self._warn(f'gripper command {msg.data:.4g} m clamped to {opening:.4g} m '
+                       f'({robot.GRIPPER_MIN_M} .. {robot.GRIPPER_MAX_M} m)', 'gripper_clamped')
+        with self.lock:
+            self.gripper.set_goal(opening)
 
     def on_timer(self) -> None:
         """One servo cycle: publish the joint command and, when due, the status."""
@@ -181,8 +214,7 @@ class IkNode(Node):
             return
         now = self._now()
         cmd = self.servo.update(now)
-        gripper = 0.0 if self.gripper_m is None else self.gripper_m
-        positions = np.append(cmd.q, gripper)
+        positions = np.append(cmd.q, self.gripper.update())
         self.cmd_pub.publish(build_joint_state(COMMAND_NAMES, positions,
                                                stamp=self.get_clock().now().to_msg()))
         self._publish_status(cmd, now)
@@ -204,16 +236,31 @@ class IkNode(Node):
         self.status_pub.publish(make_status(NODE_NAME, level, message, values))
 
 
+def _check_config(cfg) -> str:
+    """'' when a live change of ik_node's parameters is consistent, else the reason."""
+    lo, hi = np.asarray(cfg.workspace_min, dtype=float), np.asarray(cfg.workspace_max, dtype=float)
+    if lo.shape != (3,) or hi.shape != (3,) or not np.all(np.isfinite(np.r_[lo, hi])):
+        return 'workspace_min and workspace_max need 3 finite values each (m)'
+    if np.any(lo >= hi):
+        return f'workspace_min {lo.tolist()} must be below workspace_max {hi.tolist()} on every axis'
+    try:
+        cfg.servo_config()
+    except ValueError as err:
+        return str(err)
+    return ''
+
+
 class CommandLoop:
     """Calls `cycle()` every `period_s` against absolute deadlines on a daemon thread.
 
     Sleeping until `margin_s` before each deadline and spinning the rest keeps the period
     deviation well under a millisecond on an idle core; a cycle that overruns is followed by
-    the next deadline on the original grid (no catch-up burst).
+    the next deadline on the original grid (no catch-up burst). The loop ends quietly when
+    `alive()` turns False (the rclpy context was shut down under it); run_node stops it first.
     """
 
-    def __init__(self, cycle, period_s: float, margin_s: float):
-        self.cycle, self.period, self.margin = cycle, period_s, margin_s
+    def __init__(self, cycle, period_s: float, margin_s: float, alive=lambda: True):
+        self.cycle, self.period, self.margin, self.alive = cycle, period_s, margin_s, alive
         self.running = True
         self.thread = threading.Thread(target=self._run, daemon=True, name='ik_command_loop')
         self.thread.start()
@@ -226,9 +273,14 @@ class CommandLoop:
                 time.sleep(remaining - self.margin)
             while time.perf_counter() < deadline:
                 pass
-            if not self.running:
+            if not (self.running and self.alive()):
                 return
-            self.cycle()
+            try:
+                self.cycle()
+            except Exception:  # publishing into a context that is going away: end quietly
+                if self.running and self.alive():
+                    raise
+                return
             deadline += self.period
             now = time.perf_counter()
             if now > deadline:  # overrun: skip to the next slot on the grid

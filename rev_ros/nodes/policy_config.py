@@ -20,19 +20,38 @@ class PolicyNodeConfig:
         ddim_steps: denoising steps at inference (0 = the checkpoint's default).
         tpp_every: re-run temporal-position prediction every n anchor steps (0 = once per point).
         interpolator: 'ldh' (the local diffusion head) or a baseline: linear, cubic, min_snap.
+        method: 'rev' or a baseline of rev_core.methods.load_method (none, guided, dp_concat; the
+            checkpoint must be of the matching kind); read at start-up.
         control_rate_hz: rate of the streamed fine targets (the paper streams at 30 Hz).
-        lookahead: plan the next segment when this many targets of the current one remain.
+        lookahead: plan the next segment when this many targets remain queued (may exceed one
+            segment: a deeper queue rides out slow planning steps on a loaded machine).
         camera_timeout_s: no image for this long holds the arm until images return.
-        step_budget_ms: a planning step slower than this is reported with a warning.
-        auto_start: start an episode as soon as camera and joint states arrive.
+        step_budget_ms: expected planning time; a step slower than this is warned about only
+            when the target stream ran dry while waiting for it.
+        auto_start: start an episode as soon as camera and joint states arrive (false: wait
+            in 'ready' for rev/reset or a referring point).
+        joint_state_timeout_s: joint states older than this (or rev/ik_status gone) hold the arm.
+        arm_jump_m: a measured tcp jump larger than this (reset, restart) restarts the episode.
+        camera_width: expected image width, px (other sizes are rejected; 0 = any).
+        camera_height: expected image height, px (0 = any).
+        retarget_m: a point list moved by at most this per point keeps its slots (a moving
+            point); a larger move is a new list.
+        min_replan_interval_s: at most one re-plan for new points in this many s (bursts are
+            coalesced, the latest wins).
+        time_scale_referring: slow the segments at a referring anchor down to the limits so
+            the arm, not only the plan, passes the point.
+        referring_max_speed_mps: tcp speed limit on those segments, m/s.
+        referring_dwell: targets holding a referring anchor once it is reached.
         base_frame: frame of every Cartesian quantity.
+        frame_aliases: frames declared equal to base_frame (e.g. [map, world] for RViz).
         extra_frames: frames accepted for referring points besides base_frame.
         extra_frame_poses: for each extra frame, base_T_frame as x y z qx qy qz qw (flat list).
         workspace_min: lower corner (m) of the box referring points must lie in (base_frame).
         workspace_max: upper corner (m) of that box.
         max_reach_m: referring points farther than this from the shoulder are rejected.
-        image_topic, joint_states_topic, referring_point_topic, target_pose_topic,
-        gripper_topic, anchors_topic, markers_topic, status_topic: topic names.
+        image_topic, joint_states_topic, referring_point_topic, referring_path_topic: input topics.
+        ik_status_topic: rev/ik_status of ik_node (its publisher vanishing holds the arm).
+        target_pose_topic, gripper_topic, anchors_topic, markers_topic, status_topic: output topics.
     """
 
     checkpoint: str = ''
@@ -40,12 +59,23 @@ class PolicyNodeConfig:
     ddim_steps: int = 0
     tpp_every: int = 0
     interpolator: str = 'ldh'
+    method: str = 'rev'
     control_rate_hz: float = 30.0
-    lookahead: int = 3
+    lookahead: int = 10
     camera_timeout_s: float = 0.5
     step_budget_ms: float = 100.0
-    auto_start: bool = True
+    auto_start: bool = False
+    joint_state_timeout_s: float = 0.5
+    arm_jump_m: float = 0.05
+    camera_width: int = 128
+    camera_height: int = 128
+    retarget_m: float = 0.05
+    min_replan_interval_s: float = 0.25
+    time_scale_referring: bool = True
+    referring_max_speed_mps: float = 0.15
+    referring_dwell: int = 4
     base_frame: str = robot.BASE_FRAME
+    frame_aliases: list = field(default_factory=list)
     extra_frames: list = field(default_factory=lambda: ['world'])
     extra_frame_poses: list = field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
     workspace_min: list = field(default_factory=lambda: [-0.1, -0.45, 0.02])
@@ -54,6 +84,8 @@ class PolicyNodeConfig:
     image_topic: str = topics.COLOR_IMAGE
     joint_states_topic: str = topics.JOINT_STATES
     referring_point_topic: str = topics.REFERRING_POINT
+    referring_path_topic: str = 'referring_path'
+    ik_status_topic: str = topics.IK_STATUS
     target_pose_topic: str = topics.TARGET_POSE
     gripper_topic: str = topics.GRIPPER_CMD
     anchors_topic: str = topics.ANCHORS
@@ -62,6 +94,49 @@ class PolicyNodeConfig:
 
 
 SHOULDER = np.array([0.0, 0.0, 0.123])  # joint2 axis height above base_link (m)
+
+# Parameters that can change while the node runs (`ros2 param set`); every other one is
+# read-only (topics, rates, checkpoint, device: a change needs a restart).
+LIVE = ('ddim_steps', 'tpp_every', 'interpolator', 'camera_timeout_s', 'step_budget_ms',
+        'joint_state_timeout_s', 'arm_jump_m', 'retarget_m', 'min_replan_interval_s',
+        'time_scale_referring', 'referring_max_speed_mps', 'referring_dwell', 'frame_aliases',
+        'extra_frames', 'extra_frame_poses', 'workspace_min', 'workspace_max', 'max_reach_m')
+RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1.0, 1000.0),
+          'lookahead': (0, 100), 'camera_timeout_s': (0.01, 60.0), 'step_budget_ms': (1.0, 10000.0),
+          'joint_state_timeout_s': (0.01, 60.0), 'arm_jump_m': (0.001, 10.0), 'retarget_m': (0.0, 1.0),
+          'min_replan_interval_s': (0.0, 10.0), 'referring_max_speed_mps': (0.01, 2.0),
+          'referring_dwell': (0, 100), 'max_reach_m': (0.05, 2.0), 'camera_width': (0, 100000),
+          'camera_height': (0, 100000)}
+INTERPOLATOR_NAMES = ('ldh', 'linear', 'cubic', 'min_snap')
+
+
+def read_only_names(cfg: 'PolicyNodeConfig') -> tuple:
+    """Names of the parameters that need a restart to change."""
+    return tuple(f for f in vars(cfg) if f not in LIVE)
+
+
+def check_config(cfg: 'PolicyNodeConfig') -> str:
+    """'' when the live parameters of `cfg` are usable, else the reason (refused by ros2 param set)."""
+    for name in ('workspace_min', 'workspace_max'):
+        box = np.asarray(getattr(cfg, name), dtype=float)
+        if box.shape != (3,) or not np.all(np.isfinite(box)):
+            return f'{name} needs 3 finite values (x y z, m), got {list(getattr(cfg, name))}'
+    if np.any(np.asarray(cfg.workspace_min, float) >= np.asarray(cfg.workspace_max, float)):
+        return f'workspace_min {list(cfg.workspace_min)} must be below workspace_max {list(cfg.workspace_max)}'
+    if cfg.interpolator not in INTERPOLATOR_NAMES:
+        return f'interpolator must be one of {list(INTERPOLATOR_NAMES)}, got {cfg.interpolator!r}'
+    from rev_core.methods import METHOD_NAMES
+    if cfg.method not in METHOD_NAMES:
+        return f'method must be one of {list(METHOD_NAMES)}, got {cfg.method!r}'
+    if cfg.ddim_steps < 0 or cfg.tpp_every < 0:
+        return 'ddim_steps and tpp_every must be >= 0'
+    if not all(isinstance(a, str) and a for a in cfg.frame_aliases):
+        return f'frame_aliases must be frame names, got {list(cfg.frame_aliases)}'
+    try:
+        known_frames(cfg)
+    except ValueError as err:
+        return str(err)
+    return ''
 
 
 def default_checkpoint() -> str:
@@ -88,4 +163,11 @@ def known_frames(cfg: PolicyNodeConfig) -> dict:
     frames = {cfg.base_frame: np.eye(4)}
     for name, pose in zip(cfg.extra_frames, poses):
         frames[name] = transform_matrix(pose[:3], pose[3:])
+    for alias in cfg.frame_aliases:
+        frames[str(alias)] = np.eye(4)
     return frames
+
+
+def unknown_frame_hint(frame_id: str) -> str:
+    """What to set so that points in `frame_id` are accepted."""
+    return f"set frame_aliases:=[{frame_id}] if it equals base_link, or extra_frames + extra_frame_poses"

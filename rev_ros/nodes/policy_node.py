@@ -1,13 +1,24 @@
 """policy_node: the ReV closed loop on live topics.
 
-Subscribes the camera, /joint_states and /referring_point; streams the planned fine segment as
-/rev/target_pose + /rev/gripper_cmd at the control rate; publishes the anchor plan
-(/rev/anchors), RViz markers (/rev/markers) and a status (/rev/policy_status).
+Subscribes the camera, joint_states, referring_point (one point) and referring_path (several,
+in order); streams the planned fine segment as rev/target_pose + rev/gripper_cmd at the control
+rate; publishes the anchor plan (rev/anchors), RViz markers (rev/markers: every point with its
+slot k) and a status (rev/policy_status).
 
-Planning runs on a worker thread, started `lookahead` targets before the current segment runs
-out, so streaming never stalls between segments. A new or moved referring point drops the
-not-yet-streamed targets and re-plans from the current pose (the policy resets its anchor
-history and re-predicts the temporal slot k).
+States: waiting_for_inputs -> ready (until rev/reset or a referring point) -> running -> done;
+holding_stale_camera / holding_stale_joint_states / holding_arm_side_gone hold the arm. After
+a hold of the arm side, or when the measured tcp jumps (a sim reset, a restart), the episode
+restarts from the measured pose instead of resuming an old plan.
+
+Planning runs on a worker thread (everything touching the policy runs there), started
+`lookahead` targets before the current segment runs out. Points (one, or the list of a path,
+which replaces the whole list) follow RevPolicy.set_referring_points: slots k1 < k2 < ... after
+the executed history; a list moved by at most `retarget_m` per point keeps its slots (a moving
+point), any other list is new. New points never stop the stream: the re-plan starts from the
+pose of a target still ahead and is spliced in after it (TargetStream.splice: continuous in
+position and velocity). Bursts are coalesced: the latest list wins, at most one re-plan per
+`min_replan_interval_s`. A point while `ready` starts the episode; one after `done` is kept
+for the next rev/reset.
 """
 import time
 from dataclasses import dataclass
@@ -29,68 +40,123 @@ from rev_msgs_py.image import to_rgb
 from rev_msgs_py.joint_state import joint_positions
 from rev_msgs_py.status import make_status
 from rev_ros.arm import robot
-from rev_ros.nodes.params import declare_from_dataclass, run_node
-from rev_ros.nodes.policy_config import PolicyNodeConfig, check_workspace, default_checkpoint, known_frames
+from rev_msgs_py.params import declare_from_dataclass, watch_parameters
+from rev_ros.nodes.params import run_node
+from rev_ros.nodes.policy_config import (RANGES, PolicyNodeConfig, check_config, check_workspace, default_checkpoint,
+                                         known_frames, read_only_names, unknown_frame_hint)
 from rev_ros.nodes.status_board import StatusBoard
 from rev_ros.rollout.planner_thread import PlannerThread
+from rev_ros.rollout.target_stream import TargetStream
 
 NAME = 'policy_node'
+REJECTED_MARKER_ID = 900
 
 
 @dataclass
 class LiveObservation:
-    """What the controller sees: latest camera frame and robot state."""
+    """What the controller sees: latest camera frame and robot state (tcp pose may be the
+    pose the arm will be at when a new plan is spliced in)."""
 
     rgb: np.ndarray
     tcp_pose: np.ndarray
     gripper_m: float
+    q6: np.ndarray | None = None
+    depth: np.ndarray | None = None  # (H, W) m, for encoder.type: points (nodes/depth_input.py)
+    camera: object | None = None     # its CameraModel (intrinsics + base_T_camera)
+
+
+READY_HINT = 'call rev/reset or publish a referring point to start'
 
 
 class PolicyNode(Node):
-    """Thin adapter: topics <-> PolicyController (rev_core.RevPolicy)."""
+    """Thin adapter: topics <-> PolicyController (rev_core.RevPolicy) through a PlannerThread."""
 
     def __init__(self, policy=None):
         super().__init__(NAME)
-        self.cfg = declare_from_dataclass(self, PolicyNodeConfig())
+        defaults = PolicyNodeConfig()
+        self.cfg = declare_from_dataclass(self, defaults, read_only=read_only_names(defaults), ranges=RANGES)
+        reason = check_config(self.cfg)
+        if reason:
+            raise ValueError(f'bad parameters: {reason}')
         self.frames = known_frames(self.cfg)
         from rev_ros.arm.kinematics import PiperKinematics
         from rev_ros.rollout.policy_controller import PolicyController
         self.kin = PiperKinematics()
-        self.controller = PolicyController(policy or self._load_policy())
+        self.controller = PolicyController(policy or self._load_policy(), self._controller_config(self.cfg))
+        self.controller.policy.retarget_m = self.cfg.retarget_m
         self.planner = PlannerThread(self.controller)
         self._init_state()
         self._init_io()
+        watch_parameters(self, lambda: self.cfg, self._apply_config, check_config)
         self.timer = self.create_timer(1.0 / self.cfg.control_rate_hz, self._on_timer)
-        self.get_logger().info(f'ready: checkpoint {self.checkpoint}, streaming at {self.cfg.control_rate_hz} Hz')
+        self.get_logger().info(f'checkpoint {self.checkpoint}, streaming at {self.cfg.control_rate_hz} Hz; '
+                               f'{READY_HINT}' if not self.cfg.auto_start else f'checkpoint {self.checkpoint}')
 
     def _load_policy(self):
         from rev_core.policy import RevPolicy
         self.checkpoint = self.cfg.checkpoint or default_checkpoint()
+        if self.cfg.method != 'rev':
+            from rev_core.methods import load_method
+            return load_method(self.checkpoint, self.cfg.method, ddim_steps=self.cfg.ddim_steps or None)
         return RevPolicy.from_checkpoint(
             self.checkpoint, device=self.cfg.device, ddim_steps=self.cfg.ddim_steps or None,
             tpp_every=self.cfg.tpp_every or None, interpolator=self.cfg.interpolator)
 
+    @staticmethod
+    def _controller_config(cfg):
+        from rev_ros.rollout.policy_controller import ControllerConfig
+        return ControllerConfig(control_dt=1.0 / cfg.control_rate_hz, time_scale_referring=cfg.time_scale_referring,
+                                referring_max_speed_mps=cfg.referring_max_speed_mps,
+                                referring_dwell=cfg.referring_dwell)
+
+    def _apply_config(self, cfg):
+        """A live parameter change (validated by check_config) takes effect now."""
+        self.cfg = cfg
+        self.frames = known_frames(cfg)
+        self.controller.cfg = self._controller_config(cfg)
+        self.planner.configure(ddim_steps=cfg.ddim_steps or self.default_ddim_steps,
+                               tpp_every=cfg.tpp_every or None, interpolator=cfg.interpolator,
+                               retarget_m=cfg.retarget_m)
+
     def _init_state(self):
         self.checkpoint = getattr(self, 'checkpoint', '(given)')
+        self.default_ddim_steps = getattr(self.controller.policy, 'ddim_steps', None)
         self.rgb = None
         self.last_image_time = None
         self.tcp_pose = None
+        self.q6 = None
+        self.last_joint_time = None
         self.gripper_m = robot.GRIPPER_MAX_M
-        self.targets = []
+        self.stream = TargetStream()
         self.status = StatusBoard()
         self.episode_active = False
-        self.point = None
-        self.k = None
+        self.points = []              # referring points in order (base_frame, m)
+        self.ks = []                  # their slots, from the last plan
+        self.passed = []              # True once the point's anchor has been streamed
+        self.pending_points = None    # newest list not yet handed to the planner (coalesced)
+        self.last_replan = -float('inf')
+        self.restart_reason = ''      # non-empty: restart the episode from the measured pose
+        self.ik_seen = False
+        self._reset_wanted = False    # a reset request waits for the planner
+        self._streaming = False       # a target went out since the episode (re)started
+        self.pass_at = {}             # target seq -> index of the point whose anchor it is
         self.step_index = 0
         self.last_step_ms = 0.0
         self.tcp_trace = []
         self.last_trace_time = 0.0
+        self.rejected = None          # (time, position, text) of the last rejected point
 
     def _init_io(self):
         cfg = self.cfg
         self.create_subscription(Image, cfg.image_topic, self._on_image, qos.SENSOR_DATA)
         self.create_subscription(JointState, cfg.joint_states_topic, self._on_joint_state, qos.STATE)
         self.create_subscription(PointStamped, cfg.referring_point_topic, self._on_point, qos.COMMANDS)
+        self.create_subscription(Path, cfg.referring_path_topic, self._on_path, qos.COMMANDS)
+        self.depth_input = None  # depth + camera_info only for checkpoints that observe point clouds
+        if getattr(getattr(self.controller.policy, 'cfg', None), 'encoder', None) is not None \
+                and self.controller.policy.cfg.encoder.type == 'points':
+            from rev_ros.nodes.depth_input import DepthInput
+            self.depth_input = DepthInput(self, lambda: self.frames, lambda: self.cfg.camera_timeout_s)
         self.target_pub = self.create_publisher(PoseStamped, cfg.target_pose_topic, qos.COMMANDS)
         self.gripper_pub = self.create_publisher(Float64, cfg.gripper_topic, qos.COMMANDS)
         self.anchors_pub = self.create_publisher(Path, cfg.anchors_topic, qos.LATCHED)
@@ -102,10 +168,15 @@ class PolicyNode(Node):
 
     # ---- inputs -------------------------------------------------------------------------
     def _on_image(self, msg: Image):
+        want = (self.cfg.camera_width, self.cfg.camera_height)
+        if want[0] and want[1] and (msg.width, msg.height) != want:
+            self._warn(f'camera image rejected: {msg.width}x{msg.height} px, expected {want[0]}x{want[1]} '
+                       '(camera_width, camera_height)', key='image_size')
+            return
         try:
             self.rgb = to_rgb(msg)
         except MessageError as err:
-            self._warn(f'camera image rejected: {err}')
+            self._warn(f'camera image rejected: {err}', key='image')
             return
         self.last_image_time = time.monotonic()
 
@@ -114,12 +185,17 @@ class PolicyNode(Node):
             q = joint_positions(msg, robot.ARM_JOINTS)
             gripper = joint_positions(msg, [robot.GRIPPER_JOINT])[0] if robot.GRIPPER_JOINT in msg.name else None
         except MessageError as err:
-            self._warn(f'joint state rejected: {err}')
+            self._warn(f'joint state rejected: {err}', key='joint_state')
             return
-        if not np.all(np.isfinite(q)):
-            self._warn('joint state rejected: non-finite positions')
+        if not np.all(np.isfinite(q)) or np.any(np.abs(q) > 2 * np.pi):
+            self._warn('joint state rejected: positions not finite or beyond 2 pi', key='joint_state')
             return
-        self.tcp_pose = self.kin.fk(q).as_vector()
+        tcp = self.kin.fk(q).as_vector()
+        if self.tcp_pose is not None and self.episode_active:
+            jump = float(np.linalg.norm(tcp[:3] - self.tcp_pose[:3]))
+            if jump > self.cfg.arm_jump_m:
+                self.restart_reason = f'the arm jumped {jump * 100:.1f} cm (reset or restart)'
+        self.tcp_pose, self.q6, self.last_joint_time = tcp, np.asarray(q, dtype=float), time.monotonic()
         if gripper is not None and np.isfinite(gripper):
             self.gripper_m = float(gripper)
         now = time.monotonic()
@@ -128,22 +204,63 @@ class PolicyNode(Node):
             self.last_trace_time = now
 
     def _on_point(self, msg: PointStamped):
+        point = self._accept(msg)
+        if point is not None:
+            self._set_points([point])
+
+    def _on_path(self, msg: Path):
+        points = []
+        for n, pose in enumerate(msg.poses):
+            stamped = PointStamped(header=pose.header if pose.header.frame_id else msg.header)
+            stamped.point.x, stamped.point.y, stamped.point.z = (pose.pose.position.x, pose.pose.position.y,
+                                                                 pose.pose.position.z)
+            point = self._accept(stamped, f'referring path point {n}')
+            if point is None:
+                return  # the whole path is rejected
+            points.append(point)
+        self._set_points(points)
+
+    def _accept(self, msg: PointStamped, what: str = 'referring point'):
+        """The point in base_frame (3,), or None after a rejection shown in the status and markers."""
         try:
             point = point_stamped_to_referring_point(msg, self.frames)
         except MessageError as err:
-            self._warn(f'referring point rejected: {err}', key='invalid_point')
-            return
+            hint = f'; {unknown_frame_hint(msg.header.frame_id)}' if 'unknown' in str(err) else ''
+            self._reject(msg, f'{what} rejected: {err}{hint}', 'invalid_point')
+            return None
         reason = check_workspace(point, self.cfg)
         if reason:
-            self._warn(f'referring point rejected: {reason}', key='out_of_workspace')
+            self._reject(msg, f'{what} rejected: {reason}', 'out_of_workspace')
+            return None
+        return point
+
+    def _reject(self, msg: PointStamped, text: str, key: str):
+        p = np.array([msg.point.x, msg.point.y, msg.point.z], dtype=float)
+        self.rejected = (time.monotonic(), p if np.all(np.isfinite(p)) and np.all(np.abs(p) < 100) else None, text)
+        self._warn(text, key=key)
+        self._publish_markers()
+
+    def _set_points(self, points: list):
+        """A new point list (latest wins): starts, re-plans, or waits for the next rev/reset."""
+        same = len(points) == len(self.points) and all(np.linalg.norm(a - b) < 1e-6 for a, b in zip(points, self.points))
+        if same and self.pending_points is None:
             return
-        if self.point is not None and np.linalg.norm(point - self.point) < 0.01:
-            return  # the same point again: keep the current plan and slot
-        self.point = point
-        with self.planner.lock:
-            self.controller.set_referring_point(point)
-        self._replan('new referring point')
-        self.get_logger().info(f'referring point accepted: {np.round(point, 3).tolist()} in {self.cfg.base_frame}')
+        new = len(points) != len(self.points) or any(
+            np.linalg.norm(a - b) > self.cfg.retarget_m for a, b in zip(points, self.points))
+        if new:
+            self.passed = [False] * len(points)
+            self.ks = [None] * len(points)
+            self.get_logger().info(f'referring points: {[np.round(p, 3).tolist() for p in points]}')
+        self.points = list(points)
+        self.status.note = ''
+        if self.episode_active:
+            self.pending_points = list(points)
+        elif self.status.state == 'done' or not self._inputs_ready():
+            self.status.note = 'referring point kept for the next rev/reset'
+        else:
+            self._start_episode()
+        if new:
+            self._publish_status()
 
     def _on_reset(self, _req, resp):
         ok = self._start_episode()
@@ -151,68 +268,121 @@ class PolicyNode(Node):
         return resp
 
     def _on_clear(self, _req, resp):
-        self.point = None
-        self.k = None
-        with self.planner.lock:
-            self.controller.set_referring_point(None)
-        self._replan('referring point cleared')
+        self.points, self.ks, self.passed = [], [], []
+        self.status.note = ''
+        if self.episode_active:
+            self.pending_points = []
+        else:
+            self.controller.referring_points = []
         resp.success, resp.message = True, 'referring point cleared'
         return resp
 
     # ---- episode ------------------------------------------------------------------------
     def _inputs_ready(self) -> bool:
-        return self.rgb is not None and self.tcp_pose is not None
+        depth_ok = self.depth_input is None or self.depth_input.depth is not None
+        return self.rgb is not None and self.tcp_pose is not None and depth_ok
 
-    def _start_episode(self) -> bool:
+    def _start_episode(self, why: str = '') -> bool:
+        """Restart from the measured pose with the current points (planned on the worker)."""
         if not self._inputs_ready():
             return False
         self.planner.invalidate()
-        with self.planner.lock:
-            self.controller.reset(self._observation())
-        self.targets = []
+        self.stream.clear()
+        self.pending_points, self.restart_reason = None, ''
+        self.passed = [False] * len(self.points)
         self.tcp_trace = []
         self.step_index = 0
         self.episode_active = True
-        self.status.state = 'running'
+        self.status.state, self.status.note = 'running', ''
+        self._reset_wanted, self._streaming = True, False
+        if why:
+            self.get_logger().info(f'episode restarted from the measured pose: {why}')
         return True
 
-    def _replan(self, why: str):
-        """Drop not-yet-streamed targets; the next timer tick plans from the current pose."""
-        if not self.episode_active:
-            return
-        self.planner.invalidate()
-        self.targets = []
-        self.get_logger().info(f're-planning: {why}')
+    def _observation(self, target=None) -> LiveObservation:
+        """Measured observation; with `target` the pose and gripper are that target's."""
+        d = self.depth_input
+        depth, camera = (d.depth, d.camera) if d is not None else (None, None)
+        if target is None:
+            return LiveObservation(self.rgb, self.tcp_pose.copy(), self.gripper_m, self.q6, depth, camera)
+        return LiveObservation(self.rgb, target.pose.copy(), target.opening_m, self.q6, depth, camera)
 
-    def _observation(self) -> LiveObservation:
-        return LiveObservation(rgb=self.rgb, tcp_pose=self.tcp_pose.copy(), gripper_m=self.gripper_m)
-
-    def _camera_stale(self) -> bool:
-        return self.last_image_time is None or time.monotonic() - self.last_image_time > self.cfg.camera_timeout_s
+    def _hold_reason(self) -> tuple:
+        """(state, text) of why the arm must be held now, or ('', '')."""
+        now = time.monotonic()
+        if self.last_joint_time is None or now - self.last_joint_time > self.cfg.joint_state_timeout_s:
+            return 'holding_stale_joint_states', f'no joint states for {self.cfg.joint_state_timeout_s} s: holding'
+        if self.ik_seen and self.count_publishers(self.cfg.ik_status_topic) == 0:
+            return 'holding_arm_side_gone', 'ik_node is gone (no rev/ik_status publisher): holding'
+        if self.last_image_time is None or now - self.last_image_time > self.cfg.camera_timeout_s:
+            return 'holding_stale_camera', f'no camera image for {self.cfg.camera_timeout_s} s: holding the arm'
+        if self.depth_input is not None:
+            return self.depth_input.hold_reason()
+        return '', ''
 
     def _on_timer(self):
+        if not self.ik_seen and self.count_publishers(self.cfg.ik_status_topic) > 0:
+            self.ik_seen = True
         if not self.episode_active:
-            if self.cfg.auto_start and self.status.state == 'waiting_for_inputs' and self._inputs_ready():
-                self._start_episode()
+            self._collect_plan()
+            if self._inputs_ready() and self.status.state == 'waiting_for_inputs':
+                if self.cfg.auto_start or self.points:
+                    self._start_episode()
+                else:
+                    self.status.state, self.status.note = 'ready', READY_HINT
             return
-        if self._camera_stale():
-            if self.status.state != 'holding_stale_camera':
-                self._warn(f'no camera image for {self.cfg.camera_timeout_s} s: holding the arm', key='stale')
-            self.status.state = 'holding_stale_camera'
+        state, text = self._hold_reason()
+        if state:
+            if self.status.state != state:
+                self._warn(text, key='hold')
+            if state not in ('holding_stale_camera', 'holding_stale_depth'):
+                self.restart_reason = self.restart_reason or f'resuming after {state}'
+            self.status.state = state
             return
-        if self.status.state == 'holding_stale_camera':
-            self.get_logger().info('camera images are back: resuming')
-            self.status.clear('stale')
+        if self.status.state.startswith('holding'):
+            self.get_logger().info(f'{self.status.state} is over: resuming')
+            self.status.clear('hold')
             self.status.state = 'running'
+        if self.restart_reason:
+            self._start_episode(self.restart_reason)
         self._collect_plan()
-        if len(self.targets) <= self.cfg.lookahead and not self.planner.busy and not self.controller.done:
-            self.planner.submit(self._observation())
-        if self.targets:
-            self._publish_target(*self.targets.pop(0))
-        elif self.controller.done and not self.planner.busy:
+        self._submit()
+        target = self.stream.pop()
+        if target is not None:
+            self._publish_target(target)
+            self._streaming = True
+            j = self.pass_at.pop(target.seq, None)
+            if j is not None and j < len(self.passed):
+                self.passed[j] = True
+        elif self.controller.done and not self.planner.busy and self.pending_points is None:
             self.episode_active = False
             self.status.state = 'done'
+            if self.points and not all(self.passed):
+                self.status.note = 'referring point kept for the next rev/reset'
             self.get_logger().info('episode finished: last anchor reached')
+        elif self.planner.busy and not self._streaming:
+            self._publish_target(self._hold_target())  # the first plan is coming: hold where the arm is
+        elif self.planner.busy:
+            self._warn(f'target stream ran dry waiting for a planning step (last {self.last_step_ms:.0f} ms, '
+                       f'budget {self.cfg.step_budget_ms:.0f} ms)', key='budget')
+
+    def _submit(self):
+        """Hand the planner its next request (at most one in flight): reset, splice or step."""
+        if self.planner.busy:
+            return
+        now = time.monotonic()
+        if self._reset_wanted:
+            self._reset_wanted = False
+            self.planner.submit(self._observation(), 'reset', points=self.points)
+        elif self.pending_points is not None and now - self.last_replan >= self.cfg.min_replan_interval_s:
+            ahead = int(np.ceil(max(self.last_step_ms, 1.0) / 1000.0 * self.cfg.control_rate_hz)) + 1
+            target = self.stream.splice_point(ahead)
+            obs = self._observation(target)
+            self.planner.submit(obs, 'splice', points=self.pending_points,
+                                seq=None if target is None else target.seq)
+            self.pending_points, self.last_replan = None, now
+        elif len(self.stream) <= self.cfg.lookahead and not self.controller.done:
+            self.planner.submit(self._observation())
 
     def _collect_plan(self):
         try:
@@ -222,42 +392,92 @@ class PolicyNode(Node):
             return
         if result is None:
             return
-        chunk, segment, seconds = result
-        self.targets.extend(chunk)
-        self.last_step_ms = 1000.0 * seconds
-        if self.last_step_ms > self.cfg.step_budget_ms:
-            self._warn(f'planning step took {self.last_step_ms:.0f} ms (budget {self.cfg.step_budget_ms:.0f} ms)',
-                       key='budget')
+        req = result.request
+        if result.segment is not None:
+            self.last_step_ms = 1000.0 * result.seconds
+        if req.kind == 'reset' or (req.kind == 'splice' and (req.seq is None or self.stream.last is None)):
+            self.stream.clear()
+            self.pass_at = {}
+            self.stream.push(result.chunk)
+        elif req.kind == 'splice':
+            if result.chunk:
+                self.pass_at = {seq: j for seq, j in self.pass_at.items() if seq <= req.seq}
+            self.stream.splice(req.seq, result.chunk)
+        else:
+            self.stream.push(result.chunk)
+        segment = result.segment
         if segment is not None:
+            self._watch_anchor(segment, result.chunk)
             self.step_index = int(segment.i)
-            self.k = None if segment.k is None else int(segment.k)
+            self.ks = list(getattr(segment, 'ks', [segment.k]))
             self._publish_plan(segment)
 
+    def _watch_anchor(self, segment, chunk):
+        """A point whose anchor ends this segment is passed once that target has been streamed."""
+        if not chunk:
+            return
+        for j, k in enumerate(getattr(segment, 'ks', [])):
+            if k == segment.i + 1 and j < len(self.passed):
+                anchor = next((t.seq for t in self.stream.queue if np.array_equal(t.pose, chunk[-1][0])), None)
+                if anchor is None:
+                    self.passed[j] = True
+                else:
+                    self.pass_at[anchor] = j
+
+    def _hold_target(self):
+        """A target at the measured tcp pose (keeps the IK from a stale stop before the first plan)."""
+        from rev_ros.rollout.target_stream import Target
+        return Target(self.tcp_pose.copy(), self.gripper_m, -1)
+
     # ---- outputs ------------------------------------------------------------------------
-    def _publish_target(self, pose7, opening_m):
+    def _publish_target(self, target):
         stamp = self.get_clock().now().to_msg()
-        self.target_pub.publish(pose7_to_pose_stamped(pose7, self.cfg.base_frame, stamp))
-        self.gripper_pub.publish(Float64(data=float(opening_m)))
+        self.target_pub.publish(pose7_to_pose_stamped(target.pose, self.cfg.base_frame, stamp))
+        self.gripper_pub.publish(Float64(data=float(target.opening_m)))
 
     def _publish_plan(self, segment):
         stamp = self.get_clock().now().to_msg()
         anchors = np.asarray(segment.anchors)
         self.anchors_pub.publish(viz.make_path(anchors[:, :7], self.cfg.base_frame, stamp))
-        markers = [viz.anchors_marker(anchors[:, :3], highlight=self.k, frame_id=self.cfg.base_frame, stamp=stamp)]
-        if self.point is not None:
-            markers.append(viz.referring_point_marker(self.point, self.cfg.base_frame, stamp))
-            markers.append(viz.text_marker(f'k = {self.k}', self.point + np.array([0, 0, 0.04]),
-                                           self.cfg.base_frame, stamp))
+        self._anchor_positions = anchors[:, :3]
+        self._publish_markers(segment.k)
+
+    def _publish_markers(self, highlight=None):
+        """Anchors (slot of the current point highlighted), every point with its k, the tcp
+        path, and the last rejected point with the reason (kept while it is on the status)."""
+        stamp, frame = self.get_clock().now().to_msg(), self.cfg.base_frame
+        markers = []
+        anchors = getattr(self, '_anchor_positions', None)
+        if anchors is not None:
+            markers.append(viz.anchors_marker(anchors, highlight=highlight, frame_id=frame, stamp=stamp))
+        for j, p in enumerate(self.points):
+            k = self.ks[j] if j < len(self.ks) else None
+            passed = j < len(self.passed) and self.passed[j]
+            markers.append(viz.referring_point_marker(p, frame, stamp, rgba=viz.GREEN if passed else viz.RED,
+                                                      marker_id=j))
+            label = f'{j + 1}: k = {"-" if k is None else k}' if len(self.points) > 1 else f'k = {k}'
+            markers.append(viz.text_marker(label + (' (passed)' if passed else ''), p + np.array([0, 0, 0.04]),
+                                           frame, stamp, marker_id=j))
         if len(self.tcp_trace) >= 2:
-            markers.append(viz.tcp_path_marker(np.asarray(self.tcp_trace), self.cfg.base_frame, stamp))
-        self.markers_pub.publish(viz.make_marker_array(*markers, clear_first=True))
+            markers.append(viz.tcp_path_marker(np.asarray(self.tcp_trace), frame, stamp))
+        if self.rejected is not None and time.monotonic() - self.rejected[0] <= self.status.hold_s \
+                and self.rejected[1] is not None:
+            markers.append(viz.text_marker(self.rejected[2], self.rejected[1], frame, stamp,
+                                           rgba=viz.ORANGE, marker_id=REJECTED_MARKER_ID))
+        if markers:
+            self.markers_pub.publish(viz.make_marker_array(*markers, clear_first=True))
 
     def _publish_status(self):
+        points = [np.round(p, 4).tolist() for p in self.points]
         values = {
             'state': self.status.state, 'episode_step': self.step_index, 'last_step_ms': round(self.last_step_ms, 1),
-            'referring_point': '' if self.point is None else np.round(self.point, 4).tolist(),
-            'k': '' if self.k is None else self.k, 'queued_targets': len(self.targets),
-            'checkpoint': self.checkpoint, 'warnings': '; '.join(self.status.active().values()),
+            'referring_point': '' if not points else points[0],
+            'k': '' if not self.ks or self.ks[0] is None else self.ks[0],
+            'referring_points': '' if not points else points,
+            'ks': '' if not self.ks else ['-' if k is None else k for k in self.ks],
+            'passed': '' if not self.passed else self.passed,
+            'queued_targets': len(self.stream), 'checkpoint': self.checkpoint,
+            'hint': self.status.note, 'warnings': '; '.join(self.status.active().values()),
         }
         self.status_pub.publish(make_status(NAME, self.status.level(), self.status.message(), values))
 

@@ -23,7 +23,8 @@ from rev_msgs_py import qos, topics
 from rev_ros.bags import layout
 from rev_ros.bags.bag_writer import BagWriter
 from rev_ros.bags.write import camera_json
-from rev_ros.nodes.params import declare_from_dataclass, run_node
+from rev_msgs_py.params import declare_from_dataclass
+from rev_ros.nodes.params import run_node
 
 NODE_NAME = 'recorder_node'
 # (subscribed topic, bag topic, message class, QoS profile)

@@ -12,7 +12,8 @@ from rclpy.node import Node
 
 from rev_msgs_py import qos, topics
 from rev_msgs_py.geometry import make_point_stamped
-from rev_ros.nodes.params import declare_from_dataclass, run_node
+from rev_msgs_py.params import declare_from_dataclass
+from rev_ros.nodes.params import run_node
 
 NAME = 'referring_point_publisher'
 

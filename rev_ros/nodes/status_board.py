@@ -22,6 +22,7 @@ class StatusBoard:
     throttle_s: float = 1.0
     clock: object = time.monotonic
     state: str = 'waiting_for_inputs'
+    note: str = ''   # what the user can do in this state (shown after the state)
     _warnings: dict = field(default_factory=dict)   # kind -> (time_s, text)
     _logged: dict = field(default_factory=dict)     # kind -> time_s of the last log line
 
@@ -49,6 +50,8 @@ class StatusBoard:
         return 'warn' if self.active() else 'ok'
 
     def message(self) -> str:
-        """The newest active warning, or the state when there is none."""
+        """The newest active warning, or the state (and its note) when there is none."""
         warnings = self.active()
-        return list(warnings.values())[-1] if warnings else self.state
+        if warnings:
+            return list(warnings.values())[-1]
+        return f'{self.state}: {self.note}' if self.note else self.state

@@ -35,6 +35,7 @@ class SimObservation:
         gripper_m: measured gripper opening, m.
         q: (6,) measured joints, rad.
         time_s: simulated time, s.
+        camera: the CameraModel (intrinsics, base_T_camera) of rgb and depth, or None.
     """
 
     rgb: np.ndarray | None
@@ -43,6 +44,7 @@ class SimObservation:
     gripper_m: float
     q: np.ndarray
     time_s: float
+    camera: CameraModel | None = None
 
 
 @dataclass
@@ -151,7 +153,8 @@ def observe(world, with_image: bool = True) -> SimObservation:
     """SimObservation of the world now (fresh camera frame when with_image)."""
     st = world.state()
     rgb, depth = world.render() if with_image else (None, None)
-    return SimObservation(rgb, depth, st.tcp_pose7, st.gripper_m, st.q6, st.time_s)
+    return SimObservation(rgb, depth, st.tcp_pose7, st.gripper_m, st.q6, st.time_s,
+                          camera_model(world) if with_image else None)
 
 
 def run_episode(world, controller, servo, seed: int, *, max_steps: int | None = None, referring_point=None,

@@ -1,15 +1,49 @@
-"""PlannerThread: plans the next segment on a worker thread so the target stream never waits.
+"""PlannerThread: plans on a worker thread so the target stream never waits.
 
-The node (or any caller) submits an observation, keeps streaming the current segment, and
-polls for the result; `invalidate` drops results of requests made before a re-plan.
+The node submits a request and keeps streaming the current segment; it polls for the result.
+Everything that touches the policy runs on the worker thread, so a callback never waits for
+a planning step:
+
+    kind      before planning (worker)                     the result is
+    'step'    -                                            appended to the stream
+    'splice'  set_referring_points(points)                 spliced in after target `seq`
+              ('retargeted': no plan, the next step follows the moved points)
+    'reset'   reset(obs), then set_referring_points        replaces the stream
+
+`configure(**attrs)` sets policy attributes (ddim_steps, tpp_every, interpolator) before the
+next request; `invalidate` drops the results of requests made before it.
 """
 import queue
 import threading
 import time
+from dataclasses import dataclass
+
+
+@dataclass
+class PlanRequest:
+    """One request: kind ('step', 'splice', 'reset'), observation, optional points, splice seq."""
+
+    kind: str
+    obs: object
+    points: list | None = None
+    seq: int | None = None
+    generation: int = 0
+
+
+@dataclass
+class PlanResult:
+    """A finished request: its chunk [(pose7, opening_m), ...], the segment, the seconds it took,
+    and what setting the points did ('new', 'retargeted', 'cleared' or '')."""
+
+    request: PlanRequest
+    chunk: list
+    segment: object
+    seconds: float
+    outcome: str = ''
 
 
 class PlannerThread:
-    """Runs PolicyController.next_chunk on a worker thread; one request in flight at a time."""
+    """Runs PolicyController on a worker thread; one request in flight at a time."""
 
     def __init__(self, controller):
         self.controller = controller
@@ -18,43 +52,69 @@ class PlannerThread:
         self.results = queue.Queue()
         self.busy = False
         self.generation = 0
-        self.thread = threading.Thread(target=self._work, daemon=True)
+        self._settings = {}
+        self.thread = threading.Thread(target=self._work, name='policy_planner', daemon=True)
         self.thread.start()
 
-    def submit(self, obs) -> None:
-        """Ask for the next segment planned from `obs`."""
+    def submit(self, obs, kind: str = 'step', points=None, seq=None) -> None:
+        """Ask for a plan from `obs` (see the module docstring for the kinds)."""
         self.busy = True
-        self.requests.put((self.generation, obs))
+        self.requests.put(PlanRequest(kind, obs, None if points is None else list(points), seq, self.generation))
+
+    def configure(self, **attrs) -> None:
+        """Set policy attributes before the next request runs."""
+        self._settings = {**self._settings, **attrs}
 
     def invalidate(self) -> None:
         """Results of requests submitted before now are dropped."""
         self.generation += 1
 
-    def poll(self):
-        """(chunk, segment, seconds) of a finished current-generation request, else None."""
+    def poll(self) -> PlanResult | None:
+        """The result of a finished current-generation request, else None (errors re-raised)."""
         try:
-            generation, chunk, segment, seconds, error = self.results.get_nowait()
+            result, error = self.results.get_nowait()
         except queue.Empty:
             return None
         self.busy = False
         if error is not None:
             raise error
-        return None if generation != self.generation else (chunk, segment, seconds)
+        return None if result.request.generation != self.generation else result
+
+    def _apply_settings(self) -> None:
+        settings, self._settings = self._settings, {}
+        for name, value in settings.items():
+            setattr(self.controller.policy, name, value)
+
+    def _run(self, req: PlanRequest) -> PlanResult:
+        self._apply_settings()
+        outcome = ''
+        if req.kind == 'reset':
+            self.controller.reset(req.obs)
+        if req.points is not None:
+            outcome = self.controller.set_referring_points(req.points)
+        if req.kind == 'splice' and outcome != 'new':
+            return PlanResult(req, [], None, 0.0, outcome)
+        chunk = self.controller.next_chunk(req.obs)
+        return PlanResult(req, chunk, self.controller.last_segment, 0.0, outcome)
 
     def _work(self):
         while True:
-            generation, obs = self.requests.get()
-            if obs is None:
+            req = self.requests.get()
+            if req is None:
                 return
             start = time.perf_counter()
             try:
                 with self.lock:
-                    chunk = self.controller.next_chunk(obs)
-                    segment = self.controller.last_segment
-                self.results.put((generation, chunk, segment, time.perf_counter() - start, None))
+                    result = self._run(req)
+                result.seconds = time.perf_counter() - start
+                self.results.put((result, None))
             except Exception as err:  # reported by the node, never kills the thread
-                self.results.put((generation, [], None, time.perf_counter() - start, err))
+                self.results.put((PlanResult(req, [], None, time.perf_counter() - start), err))
 
-    def stop(self):
-        """End the worker thread."""
-        self.requests.put((0, None))
+    def stop(self, timeout: float = 5.0):
+        """End the worker thread (waits for a step in progress, at most `timeout` s)."""
+        try:
+            self.requests.put(None, timeout=timeout)
+        except queue.Full:
+            pass
+        self.thread.join(timeout)

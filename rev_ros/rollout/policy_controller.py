@@ -11,6 +11,12 @@ Timing (one anchor step i, dt = 1/30 s, N2 fine poses per segment):
       ^ step(obs_i) plans here             ^ step(obs_{i+1}) plans here (the node starts it
         (pose 0 == anchor i is not           `lookahead` targets early so streaming never stalls)
          streamed again)
+
+Referring anchors are made for the arm: the segments that end or start at a referring anchor
+are time-scaled (rev_ros.rollout.time_scaling) to the tcp speed `referring_max_speed_mps` and
+a fraction of the joint speed limits (from the observed joints, when the observation has
+`q6`), and the anchor is held for `referring_dwell` targets, so the tracking lag closes at the
+point. A scaled segment has more targets than N2 - 1; the anchor stays exact.
 """
 from dataclasses import dataclass
 
@@ -24,15 +30,34 @@ class ControllerConfig:
     """Args:
         open_opening_m: gripper opening commanded for the binary action 0 (open).
         closed_opening_m: gripper opening commanded for the binary action 1 (closed).
+        control_dt: period of the streamed targets, s.
+        time_scale_referring: stretch the segments at a referring anchor (False: as planned).
+        referring_max_speed_mps: tcp speed limit on those segments, m/s.
+        joint_speed_fraction: fraction of config/motion_limits.yaml's joint speeds allowed there.
+        referring_dwell: targets holding a referring anchor once it is reached.
     """
 
     open_opening_m: float = robot.GRIPPER_MAX_M
     closed_opening_m: float = 0.0
+    control_dt: float = 1.0 / 30.0
+    time_scale_referring: bool = True
+    referring_max_speed_mps: float = 0.15
+    joint_speed_fraction: float = 0.6
+    referring_dwell: int = 4
 
 
 def opening_to_binary(opening_m: float) -> float:
     """Gripper opening (m) -> binary action (1 closed, 0 open), threshold at half range."""
     return 1.0 if opening_m < 0.5 * robot.GRIPPER_MAX_M else 0.0
+
+
+def depth_frame(obs):
+    """The rev_core DepthFrame of an observation with `depth` and `camera` (CameraModel), else None."""
+    depth, camera = getattr(obs, 'depth', None), getattr(obs, 'camera', None)
+    if depth is None or camera is None:
+        return None
+    from rev_core.pointcloud import DepthFrame
+    return DepthFrame(np.asarray(depth), np.asarray(camera.k), np.asarray(camera.base_T_camera))
 
 
 class PolicyController:
@@ -47,19 +72,34 @@ class PolicyController:
         self.policy = policy
         self.cfg = cfg
         self.last_segment = None
-        self.referring_point = None
+        self.referring_points = []
+        self._kin = None
+        self._max_qd = None
+
+    @property
+    def referring_point(self):
+        """The first referring point (3,), or None."""
+        return self.referring_points[0] if self.referring_points else None
 
     def reset(self, obs) -> None:
         """Start an episode from the observed tcp pose (SimObservation-like: tcp_pose, gripper_m)."""
         self.policy.reset(np.asarray(obs.tcp_pose, dtype=float), opening_to_binary(obs.gripper_m))
         self.last_segment = None
-        if self.referring_point is not None:
-            self.policy.set_referring_point(self.referring_point)
+        if self.referring_points:
+            self.set_referring_points(self.referring_points)
 
     def set_referring_point(self, point) -> None:
         """Steer through `point` (3,) in base_link (m), or clear it with None."""
-        self.referring_point = None if point is None else np.asarray(point, dtype=float)
-        self.policy.set_referring_point(self.referring_point)
+        self.set_referring_points(None if point is None else [point])
+
+    def set_referring_points(self, points) -> str:
+        """Steer through `points` (M, 3) in order; see RevPolicy.set_referring_points."""
+        self.referring_points = [] if points is None else [np.asarray(p, dtype=float) for p in points]
+        setter = getattr(self.policy, 'set_referring_points', None)
+        if setter is not None:
+            return setter(self.referring_points)
+        self.policy.set_referring_point(self.referring_point)  # a single-point policy
+        return 'new'
 
     @property
     def done(self) -> bool:
@@ -75,10 +115,33 @@ class PolicyController:
             return []
         from rev_core.policy import Observation
         observation = Observation(image=obs.rgb, tcp_pose=np.asarray(obs.tcp_pose, dtype=float),
-                                  gripper=opening_to_binary(obs.gripper_m))
+                                  gripper=opening_to_binary(obs.gripper_m), depth=depth_frame(obs))
         segment = self.policy.step(observation)
         self.last_segment = segment
-        return [(pose.copy(), self._opening(g)) for pose, g in zip(segment.poses[1:], segment.gripper[1:])]
+        chunk = [(pose.copy(), self._opening(g)) for pose, g in zip(segment.poses[1:], segment.gripper[1:])]
+        return self._scaled(segment, chunk, getattr(obs, 'q6', None))
+
+    def _scaled(self, segment, chunk, q6):
+        """Time-scale `chunk` when its segment ends or starts at a referring anchor."""
+        ks = [k for k in getattr(segment, 'ks', []) if k is not None]
+        ends, starts = segment.i + 1 in ks, segment.i in ks
+        if not self.cfg.time_scale_referring or not chunk or not (ends or starts):
+            return chunk
+        from rev_ros.rollout.time_scaling import time_scale
+        pinv, max_qd = self._joint_model(q6)
+        return time_scale(segment.poses[0], chunk, self.cfg.control_dt, self.cfg.referring_max_speed_mps,
+                          pinv, max_qd, self.cfg.referring_dwell if ends else 0)
+
+    def _joint_model(self, q6):
+        """(J^+ (6, 6), allowed joint speeds (6,)) at joints q6, or (None, None) without q6."""
+        if q6 is None or not np.all(np.isfinite(q6)):
+            return None, None
+        if self._kin is None:
+            from rev_ros.arm.kinematics import PiperKinematics
+            from rev_ros.arm.motion import load_motion_limits
+            self._kin = PiperKinematics()
+            self._max_qd = self.cfg.joint_speed_fraction * np.asarray(load_motion_limits().max_velocity)
+        return np.linalg.pinv(self._kin.jacobian(np.asarray(q6, dtype=float)), rcond=1e-3), self._max_qd
 
     def _opening(self, binary: float) -> float:
         return self.cfg.closed_opening_m if binary >= 0.5 else self.cfg.open_opening_m

@@ -1,0 +1,328 @@
+"""Fault scenarios over real DDS: hostile-message fuzzing, signal stops, kill -9 and recovery.
+
+Each scenario starts its nodes (see `_fault_rig`), returns a dict of counts and stops every
+process it started, whatever happens. Sizes are arguments: the tests run short versions,
+`rev bench faults` the long ones.
+"""
+import signal
+import time
+
+import numpy as np
+
+from rev_msgs_py import topics
+from rev_ros.arm import robot
+from rev_ros.arm.kinematics import PiperKinematics
+from rev_ros.bench import _fault_messages as fm
+from rev_ros.bench._fault_rig import (Driver, command_violations, fresh_namespace, launch,
+                                      stop_all)
+
+STARTUP_S = 60.0  # generous: the machine is shared
+RATE_HZ = 200.0
+
+
+def _home_quaternion():
+    return PiperKinematics().fk(robot.HOME_Q).quaternion_xyzw
+
+
+def _finish(procs, driver, sig=signal.SIGINT) -> dict:
+    """Stop the driver and the processes; exit codes and problem lines per node."""
+    if driver is not None:
+        driver.close()
+    codes = stop_all(procs, sig)
+    return {'exit_codes': codes, 'problems': {p.name: p.problems() for p in procs},
+            'logs': {p.name: str(p.log_path) for p in procs}}
+
+
+def _publish_mixed(driver, rng, streams, n_per_topic: int, seconds: float, burst: int = 1) -> dict:
+    """Publish n_per_topic messages on each stream over about `seconds`.
+
+    Args:
+        streams: {topic label: (publisher, make(rng, t) -> (kind, msg))}.
+        burst: messages per stream published back to back on each tick (a burst at wire speed).
+
+    Returns:
+        {label: {kind: count}}.
+    """
+    counts = {label: {} for label in streams}
+    sent = 0
+    ticks = int(np.ceil(n_per_topic / burst))
+    period = seconds / ticks
+    start = time.monotonic()
+    for k in range(ticks):
+        t = time.monotonic() - start
+        for label, (pub, make) in streams.items():
+            for _ in range(min(burst, n_per_topic - k * burst)):
+                kind, msg = make(rng, t)
+                if hasattr(msg, 'header'):
+                    msg.header.stamp = driver.node.get_clock().now().to_msg()
+                pub.publish(msg)
+                counts[label][kind] = counts[label].get(kind, 0) + 1
+                sent += 1
+        driver.spin_for(max(0.0, start + (k + 1) * period - time.monotonic()))
+    return counts
+
+
+def fuzz_ik_node(n_per_topic: int, seed: int, log_dir, seconds: float = 12.0) -> dict:
+    """ik_node against a loopback arm while its three subscriptions get mixed hostile messages.
+
+    Returns:
+        {'sent': per-topic kinds, 'alive', 'commands': command_violations(...),
+         'stale_status_words': the ik_status message after the stream stopped, 'exit_codes', 'problems'}.
+    """
+    ns = fresh_namespace('fuzz_ik')
+    proc = launch('ik_node', ns, log_dir)
+    driver = Driver(ns, loopback=True)
+    try:
+        started = driver.wait_for(lambda: len(driver.rec.commands) > 10, STARTUP_S, [proc],
+                                  poke=driver.publish_state)
+        rng = np.random.default_rng(seed)
+        quat = _home_quaternion()
+        streams = {
+            'rev/target_pose': (driver.targets, lambda r, t: fm.target_pose(r, t, quat)),
+            'rev/gripper_cmd': (driver.gripper, lambda r, t: fm.gripper_cmd(r)),
+            'joint_states': (driver.states, lambda r, t: fm.joint_state(r, driver.q, driver.gripper_m)),
+        }
+        sent = _publish_mixed(driver, rng, streams, n_per_topic, seconds, burst=4) if started else {}
+        stop_time = time.monotonic()
+        driver.spin_for(1.5)  # the stream stopped: brake and hold
+        alive = proc.alive()
+        words = [m for t, code, m in driver.rec.statuses if t > stop_time and 'stale' in m]
+        result = {'sent': sent, 'started': started, 'alive': alive,
+                  'commands': command_violations([c for _, c in driver.rec.commands], RATE_HZ),
+                  'stale_status_words': words[-1] if words else ''}
+    finally:
+        stopped = _finish([proc], driver)
+    return {**result, **stopped}
+
+
+def fuzz_sim_bridge(n_per_topic: int, seed: int, log_dir, seconds: float = 10.0) -> dict:
+    """sim_bridge_node with mixed hostile joint_ctrl_single commands; its joint_states are checked.
+
+    Returns:
+        {'sent', 'alive', 'states': number of joint states seen, 'bad_states': non-finite or
+         beyond the joint limits (+0.05 rad) / opening (+5 mm), 'exit_codes', 'problems'}.
+    """
+    ns = fresh_namespace('fuzz_sim')
+    proc = launch('sim_bridge_node', ns, log_dir)
+    driver = Driver(ns)
+    try:
+        started = driver.wait_for(lambda: len(driver.rec.states) > 10, STARTUP_S, [proc])
+        rng = np.random.default_rng(seed)
+        streams = {'joint_ctrl_single': (driver.commands, lambda r, t: fm.joint_command(r, robot.HOME_Q))}
+        sent = _publish_mixed(driver, rng, streams, n_per_topic, seconds, burst=4) if started else {}
+        driver.spin_for(0.5)
+        q = np.array([s[1] for s in driver.rec.states]).reshape(-1, 6)
+        g = np.array([s[3] for s in driver.rec.states])
+        bad = (~np.all(np.isfinite(q), axis=1) | np.any(q < robot.ARM_LOWER - 0.05, axis=1)
+               | np.any(q > robot.ARM_UPPER + 0.05, axis=1) | ~np.isfinite(g) | (g < -0.005) | (g > 0.085))
+        result = {'sent': sent, 'started': started, 'alive': proc.alive(), 'states': int(len(q)),
+                  'bad_states': int(np.sum(bad))}
+    finally:
+        stopped = _finish([proc], driver)
+    return {**result, **stopped}
+
+
+def fuzz_recorder(n_per_topic: int, seed: int, log_dir, seconds: float = 10.0) -> dict:
+    """recorder_node recording mixed hostile joint states, commands and images; the bag is read back.
+
+    Returns:
+        {'sent', 'alive', 'bag_readable', 'skipped' (malformed messages the reader left out),
+         'joint_states_read', 'exit_codes', 'problems'}.
+    """
+    from pathlib import Path
+
+    from rev_ros.bags import find_bags, read_episode
+    from rev_ros.bags.errors import BagError
+    from rev_ros.bags.read import KEY_SKIPPED
+    ns = fresh_namespace('fuzz_rec')
+    out_dir = Path(log_dir) / ns.strip('/')
+    proc = launch('recorder_node', ns, log_dir, (f'out_dir:={out_dir}', 'auto_start:=true',
+                                                 'flush_period_s:=0.2'))
+    driver = Driver(ns)
+    try:
+        pubs = (driver.states, driver.commands, driver.images)
+        started = driver.wait_for(lambda: min(p.get_subscription_count() for p in pubs) > 0,
+                                  STARTUP_S, [proc])
+        rng = np.random.default_rng(seed)
+        streams = {'joint_states': (driver.states, lambda r, t: fm.joint_state(r, robot.HOME_Q)),
+                   'joint_ctrl_single': (driver.commands, lambda r, t: fm.joint_command(r, robot.HOME_Q)),
+                   'camera/color/image_raw': (driver.images, lambda r, t: fm.color_image(r))}
+        sent = _publish_mixed(driver, rng, streams, n_per_topic, seconds, burst=4) if started else {}
+        driver.spin_for(0.5)
+        result = {'sent': sent, 'started': started, 'alive': proc.alive()}
+    finally:
+        stopped = _finish([proc], driver)
+    result.update(stopped)
+    try:
+        log = read_episode(find_bags(out_dir)[0])
+        result.update(bag_readable=True, skipped=log.metadata.get(KEY_SKIPPED, {}),
+                      joint_states_read=int(len(log.joint_times)))
+    except (BagError, IndexError, FileNotFoundError) as err:
+        result.update(bag_readable=False, bag_error=str(err))
+    return result
+
+
+# ---- signals ------------------------------------------------------------------------------------
+SYSTEM = ('sim_bridge_node', 'ik_node', 'recorder_node')
+
+
+def signal_round(sig, log_dir, nodes=SYSTEM, work_s: float = 1.0) -> dict:
+    """Start `nodes` together in one namespace (the sim drives ik_node, the recorder records),
+    stream circle targets until every node works, then send `sig` to all at once mid-work.
+
+    Returns:
+        {'working': True when all nodes worked before the signal, 'exit_codes', 'problems'}.
+    """
+    ns = fresh_namespace('sig')
+    params = {'recorder_node': (f'out_dir:={log_dir}/bags{ns.replace("/", "_")}', 'auto_start:=true')}
+    procs = [launch(n, ns, log_dir, params.get(n, ())) for n in nodes]
+    driver = Driver(ns)
+    quat = _home_quaternion()
+
+    def send(t):
+        driver.targets.publish(fm._pose(fm.circle_point(t), quat))
+    try:
+        def working():
+            ok = True
+            if 'ik_node' in nodes:
+                ok &= len(driver.rec.commands) > 20
+            if 'sim_bridge_node' in nodes:
+                ok &= len(driver.rec.states) > 20
+            if 'recorder_node' in nodes:
+                ok &= driver.states.get_subscription_count() >= 1 + ('ik_node' in nodes)
+            return ok
+        working_ok = driver.wait_for(working, STARTUP_S, procs, poke=lambda: send(0.0))
+        driver.spin_for(work_s, every=send)
+        return {'working': bool(working_ok and all(p.alive() for p in procs)),
+                **_finish(procs, None, sig)}
+    finally:
+        driver.close()
+        for p in procs:
+            if p.alive():
+                p.kill()
+
+
+def signal_rounds(rounds: int, log_dir, nodes=SYSTEM, work_s: float = 1.0,
+                  signals=(signal.SIGINT, signal.SIGTERM)) -> dict:
+    """`rounds` signal rounds, cycling through `signals` (default: alternating SIGINT and SIGTERM).
+
+    Returns:
+        {'rounds', 'clean': {node: clean stops (exit 0, no traceback, worked before)},
+         'failures': [round details of unclean stops]}.
+    """
+    clean = {n: 0 for n in nodes}
+    failures = []
+    for k in range(rounds):
+        sig = signals[k % len(signals)]
+        r = signal_round(sig, log_dir, nodes, work_s)
+        for n in nodes:
+            if r['working'] and r['exit_codes'][n] == 0 and not r['problems'][n]:
+                clean[n] += 1
+            else:
+                failures.append({'round': k, 'signal': sig.name, 'node': n, 'working': r['working'],
+                                 'exit_code': r['exit_codes'][n], 'problems': r['problems'][n][:5],
+                                 'log': r['logs'][n]})
+    return {'rounds': rounds, 'clean': clean, 'failures': failures}
+
+
+# ---- kill -9 ------------------------------------------------------------------------------------
+VICTIMS = ('target_source', 'ik_node', 'sim_bridge_node')
+DISCONTINUITIES = VICTIMS + ('sim_reset',)  # sim_reset: /sim/reset teleports the arm while ik_node holds
+REST_SPEED_RAD_S = 0.02
+
+
+def _rest_time(states, t_kill: float):
+    """Seconds from t_kill until the simulated arm is at rest for good (all |qd| below
+    REST_SPEED_RAD_S from then on); None when it never is."""
+    after = [(t, qd) for t, _q, qd, _g in states if t > t_kill]
+    moving = [t for t, qd in after if np.max(np.abs(qd)) >= REST_SPEED_RAD_S]
+    if not after or (moving and moving[-1] == after[-1][0]):
+        return None
+    return float((moving[-1] if moving else t_kill) - t_kill)
+
+
+def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float = 1.5) -> dict:
+    """sim_bridge_node + ik_node tracking a circle; SIGKILL `victim` mid-motion, then restart it.
+
+    victim 'target_source' stops the target stream dead (a killed policy_node); 'ik_node' and
+    'sim_bridge_node' are SIGKILLed processes, restarted after `after_s`.
+
+    Returns:
+        {'rest_s': time from the kill until the arm is at rest (None for the sim itself),
+         'commands': command_violations of each ik_node process's stream (worst of the two),
+         'restart_jump_rad': first command of a restarted ik_node minus the measured joints,
+         'recovered': the arm tracks the circle again (tcp within 2 cm), 'tracking_error_m',
+         'exit_codes', 'problems' (of the processes that were not killed)}.
+    """
+    ns = fresh_namespace(f'kill_{victim}')
+    procs = {n: launch(n, ns, log_dir) for n in ('sim_bridge_node', 'ik_node')}
+    driver = Driver(ns)
+    quat = _home_quaternion()
+    kin = PiperKinematics()
+    t0 = time.monotonic()
+
+    def send(_t):
+        driver.targets.publish(fm._pose(fm.circle_point(time.monotonic() - t0), quat))
+    result = {'victim': victim}
+    try:
+        ok = driver.wait_for(lambda: len(driver.rec.commands) > 20 and len(driver.rec.states) > 20,
+                             STARTUP_S, list(procs.values()))
+        if not ok:
+            raise RuntimeError(f'nodes did not start: {[p.output()[-500:] for p in procs.values()]}')
+        driver.spin_for(track_s, every=send)
+        if victim == 'sim_reset':
+            driver.spin_for(0.8)  # the stream stopped: brake and hold, then teleport the arm home
+        t_kill = time.monotonic()
+        if victim in procs:
+            procs[victim].kill()
+            driver.spin_for(after_s, every=send)
+        elif victim == 'sim_reset':
+            result['reset_reply'] = _call_trigger(driver, f'{driver.ns}/{topics.SIM_RESET}')
+            driver.spin_for(after_s)
+            result['resync_status'] = next((m for t, code, m in driver.rec.statuses
+                                            if t > t_kill and code == 'resyncing'), '')
+        else:
+            driver.spin_for(after_s)
+        result['rest_s'] = (None if victim in ('sim_bridge_node', 'sim_reset')
+                            else _rest_time(driver.rec.states, t_kill))
+        t_restart = time.monotonic()
+        if victim in procs:
+            procs[victim] = launch(victim, ns, log_dir)
+        driver.wait_for(lambda: any(t > t_restart for t, _c in driver.rec.commands)
+                        and any(t > t_restart for t, *_ in driver.rec.states), STARTUP_S,
+                        poke=lambda: send(0.0))
+        driver.spin_for(track_s, every=send)
+        result.update(_recovery(driver, kin, victim, t_kill, t_restart, time.monotonic() - t0))
+    finally:
+        stopped = _finish(list(procs.values()), driver)
+    return {**result, **stopped}
+
+
+def _call_trigger(driver, service: str, timeout_s: float = 10.0) -> str:
+    """Call a std_srvs/Trigger service from the driver; its message ('' on time-out)."""
+    from std_srvs.srv import Trigger
+    client = driver.node.create_client(Trigger, service)
+    if not client.wait_for_service(timeout_sec=timeout_s):
+        return ''
+    future = client.call_async(Trigger.Request())
+    driver.executor.spin_until_future_complete(future, timeout_sec=timeout_s)
+    return future.result().message if future.result() is not None else ''
+
+
+def _recovery(driver, kin, victim, t_kill, t_restart, t_now) -> dict:
+    cmds = driver.rec.commands
+    if victim == 'ik_node':  # two processes: check each stream on its own
+        segments = [[c for t, c in cmds if t <= t_kill], [c for t, c in cmds if t > t_restart]]
+    else:
+        segments = [[c for _t, c in cmds]]
+    checks = [command_violations(s) for s in segments if len(s) > 2]
+    worst = max(checks, key=lambda c: sum(v for k, v in c.items() if isinstance(v, int)))
+    out = {'commands': worst}
+    if victim == 'ik_node':
+        first = segments[1][0][:6]
+        measured = [q for t, q, _qd, _g in driver.rec.states if t <= t_restart][-1]
+        out['restart_jump_rad'] = float(np.max(np.abs(first - measured)))
+    q_last = driver.rec.states[-1][1]
+    error = float(np.linalg.norm(kin.fk(q_last).position - fm.circle_point(t_now)))
+    out.update(tracking_error_m=error, recovered=error < 0.02)
+    return out

@@ -1,0 +1,238 @@
+"""Referring over the real nodes: reaction to new points, stream gaps, closest approach.
+
+Starts sim_bridge_node, ik_node and policy_node over DDS (as `rev demo` does) and publishes
+`--points` new referring points (feasible via points of the scene, each more than 6 cm from
+the one before, so every one is a *new* point), `--per-episode` per episode (then /sim/reset +
+/rev/reset). For every point it measures, in this process (DDS delivery included):
+
+* publish -> the first rev/anchors containing the point (within 1 mm),
+* publish -> the first rev/target_pose of the new plan (the target after the splice target,
+  whose pose is the new plan's anchor 0),
+* the longest gap between two rev/target_pose messages while the point is active, by arrival
+  here and by their header stamps (the policy_node side),
+* the executed closest approach (end_pose of the sim bridge) before the next point, which is
+  published `--settle` s after the policy reports the point passed (its anchor target
+  streamed); the commanded closest approach and the rev/ik_status words are kept per point,
+
+and counts `stale_target_stopping` reports of rev/ik_status. Targets (issue 12, idle machine):
+anchors p95 <= 100 ms, gap <= 50 ms, executed within 5 cm in >= 98% and 1 cm in >= 90%.
+"""
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def add_arguments(parser) -> None:
+    """Options of `rev bench referring`."""
+    parser.add_argument('--task', default='pick_place')
+    parser.add_argument('--seed', type=int, default=1000, help='scene seed of the sim bridge')
+    parser.add_argument('--points', type=int, default=50, help='new referring points measured')
+    parser.add_argument('--per-episode', type=int, default=5, help='points per episode before a reset')
+    parser.add_argument('--settle', type=float, default=1.5,
+                        help='s after a point is passed (its anchor streamed) before the next one')
+    parser.add_argument('--point-timeout', type=float, default=6.0, help='s to wait for a point to be passed')
+    parser.add_argument('--policy-param', action='append', default=[], metavar='NAME:=VALUE',
+                        help='extra policy_node parameter (repeatable), e.g. referring_dwell:=8')
+
+
+def _points(task_name: str, seed: int, count: int) -> list:
+    from sim_bridge.referring_points import via_point, via_rng
+    from sim_bridge.tasks import load_task
+    from sim_bridge.world import SimWorld
+    world = SimWorld(load_task(task_name))
+    try:
+        world.reset(seed)
+        tcp, obj = world.tcp_pose()[:3].copy(), world.object_position().copy()
+        out, j = [], 0
+        while len(out) < count and j < 100 * count:
+            p = np.asarray(via_point(world.task, via_rng(10_000 + j), tcp, obj), dtype=float)
+            j += 1
+            if not out or np.linalg.norm(p - out[-1]) > 0.06:
+                out.append(p)
+        return out
+    finally:
+        world.close()
+
+
+class _Probe:
+    """The bench's node: records targets, anchors, tcp and statuses with arrival times."""
+
+    def __init__(self):
+        from diagnostic_msgs.msg import DiagnosticStatus
+        from geometry_msgs.msg import PointStamped, Pose, PoseStamped
+        from nav_msgs.msg import Path as PathMsg
+        from rclpy.node import Node
+        from std_srvs.srv import Trigger
+        from rev_msgs_py import qos, topics
+        from rev_msgs_py.status import status_values
+        self.node = Node('rev_bench_referring')
+        self.targets, self.anchors, self.tcp, self.stale, self.ik = [], [], [], [], []
+        self.target_stamps = []  # header stamps of the targets (policy_node's clock at publishing)
+        self.policy, self.task = {}, {}
+        self._values = status_values
+        n = self.node
+        n.create_subscription(PoseStamped, topics.TARGET_POSE, self._on_target, qos.COMMANDS)
+        n.create_subscription(PathMsg, topics.ANCHORS, self._on_anchors, qos.LATCHED)
+        n.create_subscription(Pose, topics.END_POSE, self._on_tcp, qos.STATE)
+        n.create_subscription(DiagnosticStatus, topics.POLICY_STATUS, lambda m: self.policy.update(status_values(m)),
+                              qos.LATCHED)
+        n.create_subscription(DiagnosticStatus, topics.TASK_STATUS, lambda m: self.task.update(status_values(m)),
+                              qos.LATCHED)
+        n.create_subscription(DiagnosticStatus, topics.IK_STATUS, self._on_ik, qos.LATCHED)
+        self.point_pub = n.create_publisher(PointStamped, topics.REFERRING_POINT, qos.COMMANDS)
+        self.sim_reset = n.create_client(Trigger, topics.SIM_RESET)
+        self.policy_reset = n.create_client(Trigger, topics.POLICY_RESET)
+
+    def _on_target(self, m):
+        p = m.pose.position
+        self.targets.append((time.monotonic(), np.array([p.x, p.y, p.z])))
+        self.target_stamps.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)
+
+    def _on_anchors(self, m):
+        self.anchors.append((time.monotonic(), np.array([[q.pose.position.x, q.pose.position.y, q.pose.position.z]
+                                                          for q in m.poses])))
+
+    def _on_tcp(self, m):
+        self.tcp.append((time.monotonic(), np.array([m.position.x, m.position.y, m.position.z])))
+
+    def _on_ik(self, m):
+        self.ik.append((time.monotonic(), m.message))
+        if 'stale' in m.message:
+            self.stale.append(time.monotonic())
+
+
+def _spin(executor, seconds=0.0, until=None, timeout=None):
+    end = time.monotonic() + (timeout if until is not None else seconds)
+    while time.monotonic() < end:
+        if until is not None and until():
+            return True
+        executor.spin_once(timeout_sec=0.01)
+    return until() if until is not None else True
+
+
+def _call(executor, client):
+    from std_srvs.srv import Trigger
+    if not client.wait_for_service(timeout_sec=30.0):
+        raise TimeoutError(f'{client.srv_name} not available')
+    future = client.call_async(Trigger.Request())
+    executor.spin_until_future_complete(future, timeout_sec=30.0)
+    return future.result()
+
+
+def _measure_point(probe, point, t_pub, t_end) -> dict:
+    anchors = [(t, a) for t, a in probe.anchors if t_pub <= t <= t_end
+               and np.min(np.linalg.norm(a - point, axis=1)) < 1e-3]
+    out = {'point': point.tolist(), 'anchors_ms': None, 'first_target_ms': None}
+    window = [n for n, (t, _) in enumerate(probe.targets) if t_pub - 0.5 <= t <= t_end]
+    targets = [probe.targets[n] for n in window]
+    stamps = np.array([probe.target_stamps[n] for n in window])
+    out['max_stamp_gap_ms'] = float(1000 * np.max(np.diff(stamps))) if len(stamps) > 1 else None
+    if anchors:
+        t_a, a = anchors[0]
+        out['anchors_ms'] = 1000 * (t_a - t_pub)
+        splice = next((n for n, (t, p) in enumerate(targets) if t >= t_pub and np.linalg.norm(p - a[0]) < 1e-9), None)
+        if splice is not None and splice + 1 < len(targets) and targets[splice][0] >= t_a - 0.1:
+            t_first = targets[splice + 1][0]
+        else:
+            t_first = next((t for t, _ in targets if t > t_a), None)
+        out['first_target_ms'] = None if t_first is None else 1000 * (t_first - t_pub)
+    times = np.array([t for t, _ in targets])
+    out['max_gap_ms'] = float(1000 * np.max(np.diff(times))) if len(times) > 1 else None
+    tcp = np.array([p for t, p in probe.tcp if t_pub <= t <= t_end])
+    out['closest_cm'] = float(100 * np.min(np.linalg.norm(tcp - point, axis=1))) if len(tcp) else None
+    out['stale_stops'] = sum(1 for t in probe.stale if t_pub <= t <= t_end)
+    cmd = np.array([p for _, p in targets])
+    out['commanded_closest_cm'] = float(100 * np.min(np.linalg.norm(cmd - point, axis=1))) if len(cmd) else None
+    out['ik_statuses'] = sorted({text for t, text in probe.ik if t_pub <= t <= t_end})
+    return out
+
+
+def _passed(probe) -> bool:
+    return 'True' in str(probe.policy.get('passed', ''))
+
+
+def _summary(rows, load) -> dict:
+    def pct(key, q):
+        vals = [r[key] for r in rows if r[key] is not None]
+        return float(np.percentile(vals, q)) if vals else None
+    closest = np.array([r['closest_cm'] for r in rows if r['closest_cm'] is not None])
+    gaps = [r['max_gap_ms'] for r in rows if r['max_gap_ms'] is not None]
+    return {
+        'points': len(rows),
+        'anchors_ms': {'median': pct('anchors_ms', 50), 'p95': pct('anchors_ms', 95), 'max': pct('anchors_ms', 100),
+                       'missing': sum(r['anchors_ms'] is None for r in rows)},
+        'first_target_ms': {'median': pct('first_target_ms', 50), 'p95': pct('first_target_ms', 95),
+                            'max': pct('first_target_ms', 100)},
+        'longest_target_gap_ms': max(gaps) if gaps else None,
+        'target_gap_p95_of_point_maxima_ms': pct('max_gap_ms', 95),
+        'longest_target_gap_by_stamp_ms': max((r['max_stamp_gap_ms'] for r in rows if r['max_stamp_gap_ms']), default=None),
+        'target_stamp_gap_p95_of_point_maxima_ms': pct('max_stamp_gap_ms', 95),
+        'executed_within_5cm': float(np.mean(closest <= 5.0)) if len(closest) else None,
+        'executed_within_1cm': float(np.mean(closest <= 1.0)) if len(closest) else None,
+        'closest_cm_median': float(np.median(closest)) if len(closest) else None,
+        'closest_cm_max': float(np.max(closest)) if len(closest) else None,
+        'stale_target_stops': sum(r['stale_stops'] for r in rows), 'load_average': load,
+    }
+
+
+def run(args) -> int:
+    """Run `rev bench referring`; prints the figures and writes them to args.out."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rev_msgs_py.geometry import make_point_stamped
+    from rev_ros.demo.episode import NODES
+    from rev_ros.demo.processes import NodeProcesses, ros_env
+    from rev_ros.paths import checkpoint_path
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    points = _points(args.task, args.seed, args.points)
+    ros_args = {'sim_bridge_node': ['-p', f'task:={args.task}', '-p', f'seed:={args.seed}'], 'ik_node': [],
+                'policy_node': ['-p', f'checkpoint:={checkpoint_path(args.task)}', '-p', 'auto_start:=false',
+                                *[a for p in args.policy_param for a in ('-p', p)]]}
+    load = {'before': list(os.getloadavg())}
+    rclpy.init()
+    probe = _Probe()
+    executor = SingleThreadedExecutor()
+    executor.add_node(probe.node)
+    rows = []
+    try:
+        with NodeProcesses(out.parent / 'referring_logs', ros_env()) as procs:
+            for name, module in NODES:
+                procs.start(name, module, ros_args[name])
+            if not _spin(executor, until=lambda: bool(probe.policy) and bool(probe.task) and len(probe.tcp) > 0,
+                         timeout=120.0):
+                procs.check_alive()
+                raise TimeoutError('the nodes did not come up in 120 s')
+            for n, point in enumerate(points):
+                procs.check_alive()
+                if n % args.per_episode == 0 or probe.policy.get('state') == 'done':
+                    if n % args.per_episode == 0:
+                        _call(executor, probe.sim_reset)
+                        _spin(executor, 0.5)
+                    _call(executor, probe.policy_reset)
+                    _spin(executor, 1.0)
+                t_pub = time.monotonic()
+                probe.point_pub.publish(make_point_stamped(point))
+                _spin(executor, 0.3)
+                _spin(executor, until=lambda: _passed(probe), timeout=args.point_timeout)
+                _spin(executor, args.settle)
+                rows.append(_measure_point(probe, point, t_pub, time.monotonic()))
+                r = rows[-1]
+                print(f'[bench referring] {n + 1}/{len(points)}: anchors {r["anchors_ms"]} ms, first target '
+                      f'{r["first_target_ms"]} ms, gap {r["max_gap_ms"]} ms, closest {r["closest_cm"]} cm', flush=True)
+            codes = procs.stop()
+    finally:
+        executor.shutdown()
+        probe.node.destroy_node()
+        rclpy.try_shutdown()
+    load['after'] = list(os.getloadavg())
+    summary = _summary(rows, load)
+    summary['exit_codes'] = codes
+    summary['policy_params'] = list(args.policy_param)
+    out.write_text(json.dumps({'summary': summary, 'points': rows}, indent=2))
+    print(json.dumps(summary, indent=2))
+    print(f'[bench referring] wrote {out}')
+    return 0

@@ -1,0 +1,100 @@
+"""TargetStream: the queue of tcp targets a node streams, and splicing a new plan into it.
+
+Every target gets a sequence number. A re-plan for a new referring point is planned from the
+pose of a target still ahead in the queue (`splice_point`), while the queue keeps streaming;
+when the plan is ready it is spliced in after that target::
+
+    queue      ... t41 t42 [t43] t44 t45 t46          (t43 = splice target, s = 43)
+    new plan              [p0 ] n1  n2  n3 ... n8     (p0 = pose of t43, n8 = anchor 1)
+    streamed   ... t41 t42  t43  b1  b2  b3 ... b8    b_m = (1 - w_m) o_m + w_m n_m
+
+The old continuation o (t44, t45, ..., then its last pose held) is blended into the new plan
+with the smoothstep w_m = 3u^2 - 2u^3, u = m / L, over the new plan's first segment (L
+targets, up to and including its end anchor), so position and velocity are continuous at the
+splice and the anchor itself is exact (w = 1 there). When the plan comes late (t43 already
+streamed) the new plan's targets for the instants already past are skipped and the blend
+starts from the stream as it is now.
+"""
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Target:
+    """One streamed target: pose (7,) x y z qx qy qz qw (m), gripper opening (m), sequence number."""
+
+    pose: np.ndarray
+    opening_m: float
+    seq: int
+
+
+def _smoothstep(u: float) -> float:
+    return u * u * (3.0 - 2.0 * u)
+
+
+def _blend(old: np.ndarray, new: np.ndarray, w: float) -> np.ndarray:
+    q_new = new[3:] if np.dot(old[3:], new[3:]) >= 0 else -new[3:]
+    q = (1 - w) * old[3:] + w * q_new
+    q = q / np.linalg.norm(q)
+    return np.concatenate([(1 - w) * old[:3] + w * new[:3], q if q[3] >= 0 else -q])
+
+
+class TargetStream:
+    """Targets waiting to be streamed, the last one streamed, and splicing."""
+
+    def __init__(self):
+        self.queue = deque()
+        self.last = None          # the Target streamed last
+        self._next_seq = 0
+
+    def __len__(self) -> int:
+        return len(self.queue)
+
+    def clear(self) -> None:
+        """Drop every queued target (the stream stops until new ones are pushed)."""
+        self.queue.clear()
+
+    def push(self, chunk) -> None:
+        """Append [(pose7, opening_m), ...]."""
+        for pose, opening in chunk:
+            self.queue.append(Target(np.asarray(pose, dtype=float), float(opening), self._next_seq))
+            self._next_seq += 1
+
+    def pop(self) -> Target | None:
+        """The next target to stream (None when the queue is empty)."""
+        if not self.queue:
+            return None
+        self.last = self.queue.popleft()
+        return self.last
+
+    def splice_point(self, ahead: int) -> Target | None:
+        """The queued target `ahead` places ahead (clipped to the queue), else the last streamed."""
+        if self.queue:
+            return self.queue[min(max(int(ahead), 0), len(self.queue) - 1)]
+        return self.last
+
+    def splice(self, seq: int, chunk) -> int:
+        """Continue after target `seq` with `chunk` (planned from that target's pose).
+
+        Returns:
+            How many targets of `chunk` were skipped because their time had already passed.
+        """
+        if not chunk:
+            return 0
+        kept = [t for t in self.queue if t.seq <= seq]
+        old = [t.pose for t in self.queue if t.seq > seq]
+        streamed_since = 0 if kept or self.last is None else max(0, self.last.seq - seq)
+        chunk = list(chunk)[streamed_since:] or [chunk[-1]]
+        start = kept[-1].pose if kept else (self.last.pose if self.last is not None else chunk[0][0])
+        anchor = next(m for m, (p, _) in enumerate(chunk) if np.array_equal(p, chunk[-1][0]))
+        length = anchor + 1
+        self.queue = deque(kept)
+        blended = []
+        for m, (pose, opening) in enumerate(chunk):
+            o = old[m] if m < len(old) else (old[-1] if old else start)
+            w = 1.0 if m >= length - 1 else _smoothstep((m + 1) / length)
+            blended.append((_blend(o, np.asarray(pose, dtype=float), w) if w < 1.0 else pose, opening))
+        self.push(blended)
+        return streamed_since

@@ -1,0 +1,100 @@
+"""policy_node's depth stream (rev_ros.nodes.depth_input) over real DDS: depth + camera_info in,
+a CameraModel with the configured extrinsics out; stale or unknown-frame streams hold."""
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from sensor_msgs.msg import CameraInfo, Image  # noqa: E402
+
+from rev_msgs_py import qos, topics  # noqa: E402
+from rev_msgs_py.camera_info import intrinsics_to_camera_info  # noqa: E402
+from rev_msgs_py.image import numpy_to_image  # noqa: E402
+from rev_ros.nodes.depth_input import HOLD_STATE, DepthInput  # noqa: E402
+
+FRAME = 'camera_color_optical_frame'
+K = np.array([[100.0, 0, 15.5], [0, 100.0, 11.5], [0, 0, 1]])
+
+
+class Listener(Node):
+    def __init__(self, frames, timeout):
+        super().__init__('depth_listener')
+        self.warnings = []
+        self.frames, self.timeout = frames, timeout
+        self.depth_input = DepthInput(self, lambda: self.frames, lambda: self.timeout)
+
+    def _warn(self, text, key):
+        self.warnings.append((key, text))
+
+
+def _spin_until(nodes, cond, limit_s=10.0):
+    executor = SingleThreadedExecutor()
+    for n in nodes:
+        executor.add_node(n)
+    end = time.monotonic() + limit_s
+    while time.monotonic() < end and not cond():
+        executor.spin_once(timeout_sec=0.05)
+    for n in nodes:
+        executor.remove_node(n)
+    return cond()
+
+
+@pytest.fixture
+def ros():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+def _publish(pub_node, depth, encoding_ok=True):
+    info = pub_node.create_publisher(CameraInfo, topics.COLOR_CAMERA_INFO, qos.SENSOR_DATA)
+    img = pub_node.create_publisher(Image, topics.DEPTH_IMAGE, qos.SENSOR_DATA)
+
+    def tick():
+        info.publish(intrinsics_to_camera_info(K, 32, 24, FRAME))
+        img.publish(numpy_to_image(depth, '32FC1', FRAME) if encoding_ok
+                    else numpy_to_image(np.zeros((24, 32), np.uint8), 'mono8', FRAME))
+    return pub_node.create_timer(0.05, tick)
+
+
+def test_depth_and_camera_reach_the_observation(ros):
+    pose = np.eye(4)
+    pose[:3, 3] = [0.6, 0.0, 0.85]
+    listener = Listener({'base_link': np.eye(4), FRAME: pose}, 5.0)
+    pub = rclpy.create_node('depth_pub')
+    depth = np.full((24, 32), 0.8, np.float32)
+    _publish(pub, depth)
+    assert listener.depth_input.hold_reason()[0] == HOLD_STATE  # nothing yet: hold
+    assert _spin_until([listener, pub], lambda: listener.depth_input.depth is not None)
+    d = listener.depth_input
+    np.testing.assert_array_equal(d.depth, depth)
+    np.testing.assert_allclose(d.camera.k, K)
+    np.testing.assert_allclose(d.camera.base_T_camera, pose)
+    assert d.hold_reason() == ('', '')
+    listener.timeout = 0.0  # every frame is now too old: the stream counts as stale
+    time.sleep(0.01)
+    state, text = d.hold_reason()
+    assert state == HOLD_STATE and 'no depth image' in text
+    listener.destroy_node()
+    pub.destroy_node()
+
+
+def test_unknown_camera_frame_and_wrong_encoding_hold_with_a_reason(ros):
+    listener = Listener({'base_link': np.eye(4)}, 5.0)
+    pub = rclpy.create_node('depth_pub')
+    _publish(pub, np.ones((24, 32), np.float32))
+    assert _spin_until([listener, pub], lambda: listener.depth_input.k is not None)
+    _spin_until([listener, pub], lambda: False, limit_s=0.3)
+    state, text = listener.depth_input.hold_reason()
+    assert state == HOLD_STATE and FRAME in text and 'extra_frames' in text
+    assert listener.depth_input.depth is None
+    pub.destroy_node()
+    pub = rclpy.create_node('depth_pub_mono')
+    _publish(pub, None, encoding_ok=False)
+    assert _spin_until([listener, pub], lambda: any(k == 'depth' for k, _ in listener.warnings))
+    listener.destroy_node()
+    pub.destroy_node()

@@ -1,0 +1,32 @@
+"""kill -9 mid-motion (issue 11): the arm is at rest within 0.5 s, every command stays within the
+limits, and the killed part, restarted, takes over without a jump.
+
+sim_bridge_node and ik_node track a circle of targets streamed by the test. The victim is the
+target source (a SIGKILLed policy_node: the stream stops dead), ik_node or sim_bridge_node; or
+a /sim/reset teleports the arm home while ik_node holds (the command ramps there, no jump).
+"""
+import pytest
+
+from rev_ros.bench._fault_rig import VIOLATION_KEYS
+from rev_ros.bench._fault_scenarios import DISCONTINUITIES, kill_and_recover
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+REST_WITHIN_S = 0.5
+
+
+@pytest.mark.parametrize('victim', DISCONTINUITIES)
+def test_kill_9_mid_motion(tmp_path, victim):
+    result = kill_and_recover(victim, tmp_path)
+    print(victim, {k: v for k, v in result.items() if k not in ('logs', 'problems')})
+    commands = result['commands']
+    assert {k: commands[k] for k in VIOLATION_KEYS} == {k: 0 for k in VIOLATION_KEYS}, commands
+    if victim == 'sim_reset':  # the arm teleported home while ik_node held elsewhere
+        assert 'reset to task' in result['reset_reply'] and 'ramping the command' in result['resync_status']
+    elif victim != 'sim_bridge_node':
+        assert result['rest_s'] is not None and result['rest_s'] <= REST_WITHIN_S, result['rest_s']
+    if victim == 'ik_node':
+        assert result['restart_jump_rad'] < 0.01, 'a restarted ik_node must start where the arm is'
+    assert result['recovered'], f'tcp {1000 * result["tracking_error_m"]:.1f} mm off the circle'
+    assert all(code == 0 for code in result['exit_codes'].values()), result['exit_codes']
+    assert not any(result['problems'].values()), result['problems']

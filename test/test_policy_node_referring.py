@@ -1,0 +1,283 @@
+"""policy_node over real DDS, as a user drives it (issues 11, 12, 13): the ready state, a point
+that starts the episode, several points in order, a moving point, a new point spliced in
+without a jump, live parameters over the SetParameters service, frame aliases and rejections
+shown as markers, wrong-size images, the arm side going away, and a jump of the arm.
+
+The test process plays the robot (joint states + real rendered camera frames, as in
+test_policy_node.py); the node runs with the shipped config/nodes/policy_node.yaml.
+"""
+import ast
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from nav_msgs.msg import Path  # noqa: E402
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+from visualization_msgs.msg import MarkerArray  # noqa: E402
+
+from helpers.processes import stop_processes  # noqa: E402
+from rev_msgs_py import qos, topics  # noqa: E402
+from rev_msgs_py.geometry import make_point_stamped, pose7_to_pose_stamped  # noqa: E402
+from rev_msgs_py.image import numpy_to_image  # noqa: E402
+from rev_ros.arm import robot  # noqa: E402
+from rev_ros.paths import checkpoint_path, config_path  # noqa: E402
+from test_policy_node import FakeRobot  # noqa: E402
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+CHECKPOINT = checkpoint_path('pick_place')
+
+
+class User(FakeRobot):
+    """FakeRobot plus what a user touches: anchors, markers, a path, reset, parameters."""
+
+    def __init__(self):
+        super().__init__()
+        self.q = np.asarray(robot.HOME_Q, dtype=float)
+        self.anchors = []
+        self.markers = []
+        self.node.create_subscription(Path, topics.ANCHORS, lambda m: self.anchors.append((time.monotonic(), m)),
+                                      qos.LATCHED)
+        self.node.create_subscription(MarkerArray, topics.MARKERS, lambda m: self.markers.append(m), qos.LATCHED)
+        self.path_pub = self.node.create_publisher(Path, 'referring_path', qos.COMMANDS)
+        self.bad_img_pub = self.img_pub
+        self.reset = self.node.create_client(Trigger, topics.POLICY_RESET)
+        self.set_params = self.node.create_client(SetParameters, '/policy_node/set_parameters')
+
+    def _publish_joints(self):
+        from rev_msgs_py.joint_state import build_joint_state
+        names = list(robot.ARM_JOINTS) + [robot.GRIPPER_JOINT]
+        self.js_pub.publish(build_joint_state(names, list(self.q) + [0.08]))
+
+    def call(self, client, request, timeout=20.0):
+        assert client.wait_for_service(timeout_sec=timeout), f'{client.srv_name} not available'
+        future = client.call_async(request)
+        assert self.spin_until(future.done, timeout), f'{client.srv_name} did not answer'
+        return future.result()
+
+    def set_param(self, name, value):
+        if isinstance(value, str):
+            pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+        elif isinstance(value, float):
+            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+        elif isinstance(value, list) and value and isinstance(value[0], str):
+            pv = ParameterValue(type=ParameterType.PARAMETER_STRING_ARRAY, string_array_value=value)
+        elif isinstance(value, list):
+            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=[float(v) for v in value])
+        else:
+            pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=int(value))
+        result = self.call(self.set_params, SetParameters.Request(parameters=[Parameter(name=name, value=pv)]))
+        return result.results[0]
+
+    def last_status(self):
+        return self.statuses[-1] if self.statuses else (0.0, '', {})
+
+    def anchors_through(self, point, since, tol=1e-3):
+        for t, msg in self.anchors:
+            if t >= since:
+                xyz = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in msg.poses])
+                if np.min(np.linalg.norm(xyz - point, axis=1)) < tol:
+                    return True
+        return False
+
+    def publish_path(self, points, frame='base_link'):
+        msg = Path()
+        msg.header.frame_id = frame
+        msg.poses = [pose7_to_pose_stamped(np.concatenate([p, [0, 0, 0, 1]]), frame) for p in points]
+        self.path_pub.publish(msg)
+
+    def target_positions(self, since):
+        return np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z]
+                         for t, m in self.targets if t >= since])
+
+
+@pytest.fixture(scope='module')
+def user():
+    proc = subprocess.Popen([sys.executable, '-m', 'rev_ros.nodes.policy_node', '--ros-args',
+                             '--params-file', str(config_path('nodes', 'policy_node.yaml')),
+                             '-p', f'checkpoint:={CHECKPOINT}'],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    rclpy.init()
+    fake = User()
+    yield proc, fake
+    fake.node.destroy_node()
+    rclpy.try_shutdown()
+    stop_processes(proc)
+
+
+def _values(fake):
+    values = dict(fake.last_status()[2])
+    for key in ('ks', 'passed', 'referring_point', 'referring_points', 'k'):
+        try:
+            values[key] = ast.literal_eval(values[key])
+        except (KeyError, ValueError, SyntaxError):
+            pass
+    return values
+
+
+def _restart(fake):
+    """Start a fresh episode (the fake arm does not move, so episodes end after ~5 s)."""
+    assert fake.call(fake.reset, Trigger.Request()).success
+    fake.spin_for(0.3)
+
+
+def test_1_waits_ready_until_a_point_starts_the_episode(user):
+    proc, fake = user
+    assert fake.spin_until(lambda: _values(fake).get('state') == 'ready', 60.0), proc.poll()
+    assert 'rev/reset' in fake.last_status()[1], 'the ready status does not say how to start'
+    fake.spin_for(1.0)
+    assert not fake.targets, 'targets streamed before anyone started the episode'
+    point = np.array([0.25, 0.05, 0.15])
+    t0 = time.monotonic()
+    fake.point_pub.publish(make_point_stamped(point))
+    assert fake.spin_until(lambda: fake.targets_since(t0) >= 10, 20.0), 'a point in ready did not start'
+    assert fake.anchors_through(point, t0)
+
+
+def test_2_new_point_is_spliced_in_without_a_jump(user):
+    _proc, fake = user
+    t0 = time.monotonic()
+    fake.spin_for(0.5)
+    point = np.array([0.30, -0.10, 0.20])
+    t1 = time.monotonic()
+    fake.point_pub.publish(make_point_stamped(point))
+    assert fake.spin_until(lambda: fake.anchors_through(point, t1), 20.0), 'new point not in the anchors'
+    fake.spin_for(1.0)
+    xyz = fake.target_positions(t0)
+    steps = np.linalg.norm(np.diff(xyz, axis=0), axis=1)
+    assert len(xyz) >= 30, 'the stream thinned out around the new point'
+    assert np.max(steps) < 0.03, f'the commanded tcp jumped {np.max(steps):.3f} m between two targets'
+
+
+def test_3_path_points_get_increasing_slots(user):
+    _proc, fake = user
+    points = np.array([[0.28, 0.08, 0.22], [0.30, -0.08, 0.16]])
+    _restart(fake)
+    t0 = time.monotonic()
+    fake.publish_path(points)
+
+    def both():
+        ks = _values(fake).get('ks')
+        return isinstance(ks, list) and len(ks) == 2 and all(isinstance(k, int) for k in ks)
+    assert fake.spin_until(both, 20.0), f'no two slots: {_values(fake)}'
+    ks = _values(fake)['ks']
+    assert ks[0] < ks[1]
+    assert fake.spin_until(lambda: all(fake.anchors_through(p, t0) for p in points), 10.0)
+    texts = [m.text for arr in fake.markers[-3:] for m in arr.markers if m.text]
+    assert any(f'1: k = {ks[0]}' in t for t in texts) and any(f'2: k = {ks[1]}' in t for t in texts), texts
+
+
+def test_4_moving_point_keeps_its_slot(user):
+    _proc, fake = user
+    point = np.array([0.26, 0.12, 0.2])
+    _restart(fake)
+    fake.point_pub.publish(make_point_stamped(point))
+    assert fake.spin_until(lambda: _values(fake).get('k') not in ('', None)
+                           and _values(fake).get('referring_point') == np.round(point, 4).tolist(), 20.0)
+    k = _values(fake)['k']
+    for step in range(1, 200):   # a burst: 200 moves of 0.1 mm, far faster than the policy steps
+        fake.point_pub.publish(make_point_stamped(point + [0.0, -0.0001 * step, 0.0]))
+    t0 = time.monotonic()
+    fake.spin_for(1.5)
+    assert fake.targets_since(t0) >= 30, 'a burst of moving points slowed the stream'
+    assert _values(fake)['k'] == k or all(_values(fake)['passed'])
+
+
+def test_5_live_parameters_and_frame_aliases(user):
+    _proc, fake = user
+    _restart(fake)
+    res = fake.set_param('workspace_max', [0.2, 0.2, 0.2])
+    assert res.successful, res.reason
+    t0 = time.monotonic()
+    fake.point_pub.publish(make_point_stamped([0.31, 0.0, 0.15]))
+    assert fake.spin_until(lambda: fake.status_after(t0, 'outside workspace'), 10.0)
+    assert fake.set_param('workspace_max', [0.6, 0.45, 0.6]).successful
+    bad = fake.set_param('interpolator', 'spline9')
+    assert not bad.successful and 'interpolator' in bad.reason
+    bad = fake.set_param('workspace_min', [0.7, 0.0, 0.0])
+    assert not bad.successful and 'below' in bad.reason
+    assert not fake.set_param('control_rate_hz', 50.0).successful   # read-only
+    assert fake.set_param('ddim_steps', 5).successful
+    t1 = time.monotonic()
+    fake.point_pub.publish(make_point_stamped([0.3, 0.0, 0.2], frame_id='map'))
+    assert fake.spin_until(lambda: fake.status_after(t1, "'map'") and fake.status_after(t1, 'frame_aliases'), 10.0)
+    fake.spin_for(2.0)
+    assert "'map'" in _values(fake).get('warnings', ''), 'the rejection left the status within 2 s'
+    texts = [m for arr in fake.markers[-3:] for m in arr.markers if m.text.startswith('referring point rejected')]
+    assert texts and abs(texts[-1].pose.position.x - 0.3) < 1e-9
+    assert fake.set_param('frame_aliases', ['map', 'world']).successful
+    point = np.array([0.27, -0.04, 0.19])
+    t2 = time.monotonic()
+    fake.point_pub.publish(make_point_stamped(point, frame_id='map'))
+    assert fake.spin_until(lambda: fake.anchors_through(point, t2), 20.0), 'a point in map (alias) was not taken'
+
+
+def test_6_wrong_size_image_is_rejected(user):
+    _proc, fake = user
+    t0 = time.monotonic()
+    fake.img_pub.publish(numpy_to_image(np.zeros((1, 1000, 3), np.uint8), 'rgb8', 'camera_color_optical_frame'))
+    assert fake.spin_until(lambda: fake.status_after(t0, 'expected 128x128'), 10.0)
+
+
+def test_7_arm_side_gone_holds_and_a_jump_restarts(user):
+    proc, fake = user
+    point = np.array([0.24, 0.0, 0.22])
+    _restart(fake)
+    fake.point_pub.publish(make_point_stamped(point))
+    fake.spin_for(0.5)
+    ik_pub = fake.node.create_publisher(DiagnosticStatus, topics.IK_STATUS, qos.LATCHED)
+    fake.spin_for(1.0)
+    fake.node.destroy_publisher(ik_pub)
+    assert fake.spin_until(lambda: _values(fake).get('state') == 'holding_arm_side_gone', 10.0), _values(fake)
+    fake.spin_for(0.3)
+    t0 = time.monotonic()
+    fake.spin_for(1.0)
+    assert fake.targets_since(t0) == 0, 'targets kept streaming with the arm side gone'
+    fake.q = np.array([0.5, 1.0, -1.0, 0.0, 1.0, 0.0])  # the arm comes back elsewhere
+    ik_pub = fake.node.create_publisher(DiagnosticStatus, topics.IK_STATUS, qos.LATCHED)
+    t1 = time.monotonic()
+    assert fake.spin_until(lambda: fake.targets_since(t1) >= 5, 20.0), 'did not resume'
+    from rev_ros.arm.kinematics import PiperKinematics
+    tcp = PiperKinematics().fk(fake.q).as_vector()[:3]
+    first = fake.target_positions(t1)[0]
+    assert np.linalg.norm(first - tcp) < 0.03, 'resumed the old plan instead of restarting from the measured pose'
+    assert proc.poll() is None
+
+
+def test_8_point_after_done_is_kept_for_the_next_reset(user):
+    _proc, fake = user
+    assert fake.spin_until(lambda: _values(fake).get('state') == 'done', 60.0), _values(fake)
+    point = np.array([0.25, -0.06, 0.17])
+    t0 = time.monotonic()
+    fake.point_pub.publish(make_point_stamped(point))
+    assert fake.spin_until(lambda: 'next rev/reset' in fake.last_status()[1], 10.0), fake.last_status()
+    fake.spin_for(0.5)
+    assert fake.targets_since(t0) == 0
+    assert fake.call(fake.reset, Trigger.Request()).success
+    assert fake.spin_until(lambda: fake.anchors_through(point, t0), 20.0), 'the kept point was not used'
+
+
+def test_9_a_jump_of_the_measured_arm_restarts_from_the_measured_pose(user):
+    _proc, fake = user
+    fake.q = np.asarray(robot.HOME_Q, dtype=float)
+    _restart(fake)
+    fake.point_pub.publish(make_point_stamped([0.3, 0.05, 0.2]))
+    assert fake.spin_until(lambda: _values(fake).get('state') == 'running', 10.0)
+    fake.spin_for(1.0)
+    fake.q = np.array([-0.4, 1.0, -1.0, 0.0, 1.0, 0.0])  # teleported, as /sim/reset does
+    from rev_ros.arm.kinematics import PiperKinematics
+    tcp = PiperKinematics().fk(fake.q).as_vector()[:3]
+    t0 = time.monotonic()
+
+    def near_new_pose():
+        xyz = fake.target_positions(t0)
+        return len(xyz) > 0 and np.linalg.norm(xyz[-1] - tcp) < 0.03
+    assert fake.spin_until(near_new_pose, 20.0), 'the policy kept its old plan after the arm jumped'
+    assert _values(fake).get('state') == 'running'

@@ -1,0 +1,163 @@
+"""ArmServo under hostile targets and measured joints (issue 11, items 1-3): no crash, no jump."""
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+
+from rev_msgs_py.errors import MessageError, OutOfRangeError
+from rev_msgs_py.geometry import normalise_quaternion
+from rev_msgs_py.joint_state import joint_positions
+from rev_ros.arm import robot
+from rev_ros.arm.gripper import GripperRamp
+from rev_ros.arm.kinematics import PiperKinematics
+from rev_ros.arm.motion import load_motion_limits
+from rev_ros.arm.servo import (STATUS_HOLDING, STATUS_INVALID_INPUT, STATUS_RESYNCING, ArmServo,
+                               ServoConfig)
+
+RATE_HZ = 200.0
+DT = 1.0 / RATE_HZ
+REL_TOL = 0.02
+OVERFLOWING_QUATERNIONS = ([1e200, 1e200, 1e200, 1e200], [1e160, 0.0, 0.0, 1.0], [0.0, -1e155, 0.0, 0.0])
+
+
+@pytest.fixture(scope='module')
+def kin():
+    return PiperKinematics()
+
+
+def _started_servo(kin, q=robot.HOME_Q):
+    """A servo started by consistent measured joints at q (the gate's start-up confirmation)."""
+    servo = ArmServo(ServoConfig(rate_hz=RATE_HZ), kin)
+    k = 0
+    while not servo.started:
+        servo.observe_joints(q, k * DT)
+        k += 1
+        assert k < 50
+    return servo, k * DT
+
+
+def assert_within_limits(qs, lower, upper):
+    """Positions, and velocity / acceleration / jerk by finite differences at the command rate."""
+    limits = load_motion_limits()
+    qs = np.asarray(qs)
+    assert np.all(np.isfinite(qs))
+    assert np.all(qs >= lower - 1e-9) and np.all(qs <= upper + 1e-9)
+    vel = np.diff(qs, axis=0) / DT
+    acc = np.diff(vel, axis=0) / DT
+    jerk = np.diff(acc, axis=0) / DT
+    for name, values, bound in (('velocity', vel, limits.max_velocity),
+                                ('acceleration', acc, limits.max_acceleration),
+                                ('jerk', jerk, limits.max_jerk)):
+        peak = np.abs(values).max(axis=0)
+        assert np.all(peak <= np.asarray(bound) * (1 + REL_TOL) + 1e-6), f'{name} {peak} > {bound}'
+
+
+@pytest.mark.parametrize('quat', OVERFLOWING_QUATERNIONS)
+def test_overflowing_quaternion_is_rejected_not_fatal(kin, quat):
+    servo, now = _started_servo(kin)
+    goal = servo.q_goal.copy()
+    verdict = servo.set_target([0.3, 0.0, 0.2], quat, now)
+    assert not verdict.accepted and verdict.status == STATUS_INVALID_INPUT
+    assert 'quaternion norm' in verdict.message
+    np.testing.assert_array_equal(servo.q_goal, goal)
+    assert np.all(np.isfinite(servo.update(now + DT).q))
+
+
+@pytest.mark.parametrize('quat', OVERFLOWING_QUATERNIONS)
+def test_wire_layer_rejects_overflowing_quaternion(quat):
+    with pytest.raises(OutOfRangeError):
+        normalise_quaternion(quat)
+
+
+def test_wire_layer_rejects_huge_joint_values():
+    msg = JointState(name=list(robot.ARM_JOINTS), position=[1e30] * 6)
+    with pytest.raises(OutOfRangeError):
+        joint_positions(msg, robot.ARM_JOINTS)
+
+
+def _hostile_states():
+    off = robot.HOME_Q.copy()
+    off[0] += 0.5
+    yield 'all 1e30', np.full(6, 1e30)
+    yield 'joint1 -1e30', np.append(-1e30, robot.HOME_Q[1:])
+    yield 'NaN', np.full(6, np.nan)
+    yield 'beyond the limits', robot.ARM_UPPER + 0.3
+    yield 'joint1 off by 0.5 rad', off
+
+
+def test_bogus_joint_states_while_holding_never_move_the_command(kin):
+    servo, now = _started_servo(kin)
+    qs = []
+    for k in range(400):
+        t = now + k * DT
+        if k % 2:
+            for _name, q in _hostile_states():
+                assert not servo.observe_joints(q, t).accepted
+        else:
+            assert servo.observe_joints(robot.HOME_Q, t).accepted  # the real arm, at 200 Hz
+        qs.append(servo.update(t).q)
+    np.testing.assert_allclose(qs, np.tile(robot.HOME_Q, (len(qs), 1)), atol=1e-12)
+
+
+def test_confirmed_jump_ramps_within_limits(kin):
+    """A simulator reset teleports the arm: the command ramps there, it does not jump."""
+    start = robot.HOME_Q + np.array([0.6, -0.3, 0.4, 0.5, -0.4, 0.8])
+    servo, now = _started_servo(kin, start)
+    qs, statuses = [servo.update(now).q], []
+    for k in range(1, int(3.0 * RATE_HZ)):
+        t = now + k * DT
+        servo.observe_joints(robot.HOME_Q, t)  # the arm now reads home, persistently
+        cmd = servo.update(t)
+        qs.append(cmd.q)
+        statuses.append(cmd.status)
+    assert_within_limits(qs, kin.lower, kin.upper)
+    assert STATUS_RESYNCING in statuses
+    np.testing.assert_allclose(qs[-1], robot.HOME_Q, atol=1e-6)
+    assert statuses[-1] == STATUS_HOLDING
+
+
+def test_resync_ramps_from_the_moving_command(kin):
+    """A discontinuity while braking: the ramp starts from the commanded state, not from rest."""
+    servo, now = _started_servo(kin)
+    target = kin.fk(robot.HOME_Q + 0.4)
+    qs = []
+    for k in range(int(2.5 * RATE_HZ)):
+        t = now + k * DT
+        if k < 60:
+            servo.set_target(target.position, target.quaternion_xyzw, t)
+        if k > 80:
+            servo.observe_joints(robot.HOME_Q - 0.3, t)
+        qs.append(servo.update(t).q)
+    assert_within_limits(qs, kin.lower, kin.upper)
+    np.testing.assert_allclose(qs[-1], robot.HOME_Q - 0.3, atol=1e-6)
+
+
+def test_gripper_ramp_is_rate_limited_after_every_discontinuity():
+    ramp = GripperRamp(DT)
+    ramp.reset(0.0)
+    openings = []
+    for k in range(600):
+        if k in (0, 150, 160, 400):
+            ramp.set_goal([0.08, 0.0, 1e9, -5.0][[0, 150, 160, 400].index(k)])
+        if k == 300:
+            ramp.reset(0.08)  # measured opening jumped (e.g. simulator reset): start there
+        openings.append(ramp.update())
+    steps = np.abs(np.diff(openings))
+    steps = np.delete(steps, 299)  # the reset itself is a new start, not a command step
+    assert steps.max() <= robot.GRIPPER_MAX_SPEED_M_S * DT * (1 + 1e-9)
+    assert min(openings) >= 0.0 and max(openings) <= robot.GRIPPER_MAX_M
+    step = robot.GRIPPER_MAX_SPEED_M_S * DT
+    assert openings[149] == pytest.approx(150 * step)  # 0 -> 0.08 m takes 0.8 s, not one cycle
+    assert openings[-1] == pytest.approx(0.0)
+
+
+def test_gripper_speed_matches_the_urdf_fingers():
+    import xml.etree.ElementTree as ET
+    root = ET.parse(robot.urdf_path()).getroot()
+    speeds = [float(j.find('limit').get('velocity')) for j in root.iter('joint')
+              if j.get('name') in robot.FINGER_JOINTS]
+    assert len(speeds) == 2
+    assert robot.GRIPPER_MAX_SPEED_M_S == pytest.approx(sum(speeds))
+
+
+def test_message_errors_are_value_errors():
+    assert issubclass(OutOfRangeError, MessageError)
