@@ -1,35 +1,20 @@
 """RevPolicy behaviour on an untrained tiny model (the maths holds without training)."""
 import numpy as np
 import pytest
-import torch
 
-from rev_core.model import RevModel
-from rev_core.policy import Observation, RevPolicy
-from rev_core.synthetic import make_demos, tiny_config
-from rev_core.dataset import TrainingSet
+from rev_core.policy import RevPolicy
+from helpers.tiny_policy import observation, tiny_parts, tiny_policy
 
 N1, N2 = 6, 5
 
 
 @pytest.fixture(scope='module')
 def parts():
-    cfg = tiny_config(n1=N1, n2=N2)
-    cfg.diffusion.ddim_steps = 3
-    demos = make_demos(2, image_size=32, steps=40)
-    torch.manual_seed(0)
-    return RevModel(cfg).eval(), cfg, TrainingSet(demos, cfg).normalizer, demos[0]
+    return tiny_parts(N1, N2)
 
 
-def _policy(parts, **kw):
-    model, cfg, norm, demo = parts
-    pol = RevPolicy(model, cfg, norm, **kw)
-    pol.reset(demo.tcp[0], demo.gripper[0])
-    return pol, demo
-
-
-def _obs(pol, demo):
-    h = pol.history[-1]
-    return Observation(demo.images[0], h[:7], h[7])
+_policy = tiny_policy
+_obs = observation
 
 
 def test_history_grows_by_commanded_anchor_until_done(parts):

@@ -2,35 +2,19 @@
 slot order and the masked translations hold without training)."""
 import numpy as np
 import pytest
-import torch
 
-from rev_core.dataset import TrainingSet
-from rev_core.model import RevModel
-from rev_core.policy import Observation, RevPolicy
-from rev_core.synthetic import make_demos, tiny_config
+from helpers.tiny_policy import observation, tiny_parts, tiny_policy
 
 N1, N2 = 8, 5
 
 
 @pytest.fixture(scope='module')
 def parts():
-    cfg = tiny_config(n1=N1, n2=N2)
-    cfg.diffusion.ddim_steps = 3
-    demos = make_demos(2, image_size=32, steps=40)
-    torch.manual_seed(0)
-    return RevModel(cfg).eval(), cfg, TrainingSet(demos, cfg).normalizer, demos[0]
+    return tiny_parts(N1, N2)
 
 
-def _policy(parts, **kw):
-    model, cfg, norm, demo = parts
-    pol = RevPolicy(model, cfg, norm, **kw)
-    pol.reset(demo.tcp[0], demo.gripper[0])
-    return pol, demo
-
-
-def _obs(pol, demo):
-    h = pol.history[-1]
-    return Observation(demo.images[0], h[:7], h[7])
+_policy = tiny_policy
+_obs = observation
 
 
 POINTS = np.array([[0.30, 0.0, 0.30], [0.32, 0.08, 0.25], [0.28, -0.06, 0.20]])

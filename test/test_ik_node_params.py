@@ -100,9 +100,13 @@ def test_live_parameters_change_behaviour_and_read_only_are_refused():
     node = rclpy.create_node('ik_live_client', context=context)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    statuses = []
-    node.create_subscription(DiagnosticStatus, f'{ns}/rev/ik_status',
-                             lambda m: statuses.append(status_values(m).get('status')), qos.LATCHED)
+    statuses, messages = [], []
+
+    def on_status(msg):
+        statuses.append(status_values(msg).get('status'))
+        messages.append(msg.message)
+
+    node.create_subscription(DiagnosticStatus, f'{ns}/rev/ik_status', on_status, qos.LATCHED)
     states = node.create_publisher(JointState, f'{ns}/joint_states', qos.STATE)
     targets = node.create_publisher(PoseStamped, f'{ns}/rev/target_pose', qos.COMMANDS)
     client = node.create_client(SetParameters, f'{ns}/ik_node/set_parameters')
@@ -139,6 +143,10 @@ def test_live_parameters_change_behaviour_and_read_only_are_refused():
             spin(0.1)
         spin(1.0, target=home)
         assert 'out_of_workspace' not in statuses[-3:]
+        assert not any('tracking error' in m for m in messages[-3:])
+        # the measured joints stay at home (this fake arm never moves): the status must say so
+        spin(1.0, target=home + [0.0, 0.0, 0.08])
+        assert any('tracking error' in m for m in messages[-5:]), messages[-5:]
         refused = set_param('workspace_min', [0.8, 0.0, 0.0])   # x above workspace_max's 0.7
         assert not refused.successful and 'must be below' in refused.reason
         assert not set_param('rate_hz', 50.0).successful          # read-only: needs a restart

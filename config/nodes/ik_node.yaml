@@ -18,3 +18,4 @@ ik_node:
     resync_threshold_rad: 0.1             # holding and measured this far off -> restart there
     precise_timing: true                  # command cycle on its own deadline-driven thread
     spin_margin_s: 0.0005                 # busy-wait before each deadline, s
+    tracking_warn_m: 0.05                # status warns while the tcp is farther than this from the target, m

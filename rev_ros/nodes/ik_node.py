@@ -34,9 +34,11 @@ COMMAND_NAMES = list(robot.ARM_JOINTS) + [robot.GRIPPER_JOINT]
 LEVEL_OF_STATUS = {STATUS_OK: 'ok', STATUS_HOLDING: 'ok'}  # rejections 'error', the rest 'warn'
 WARN_THROTTLE_S = 1.0
 # Live on `ros2 param set`: the servo's LIVE_FIELDS; everything else needs a restart.
-LIVE = ('target_timeout_s', 'workspace_min', 'workspace_max', 'reach_radius_m', 'resync_threshold_rad')
+LIVE = ('target_timeout_s', 'workspace_min', 'workspace_max', 'reach_radius_m', 'resync_threshold_rad',
+        'tracking_warn_m')
 RANGES = {'rate_hz': (10.0, 1000.0), 'status_rate_hz': (0.1, 100.0), 'target_timeout_s': (0.01, 10.0),
-          'reach_radius_m': (0.05, 2.0), 'resync_threshold_rad': (0.001, 3.2), 'spin_margin_s': (0.0, 0.01)}
+          'reach_radius_m': (0.05, 2.0), 'resync_threshold_rad': (0.001, 3.2), 'spin_margin_s': (0.0, 0.01),
+          'tracking_warn_m': (0.001, 1.0)}
 
 
 @dataclass
@@ -64,6 +66,8 @@ class IkNodeConfig:
             (sleep, then a short spin for the last `spin_margin_s`) instead of an rclpy timer,
             whose period jitter in Python is several ms.
         spin_margin_s: busy-wait margin before each deadline, s.
+        tracking_warn_m: the status warns while the measured tcp is farther than this from the
+            last accepted target (the arm cannot follow the commanded path), m.
     """
 
     target_topic: str = topics.TARGET_POSE
@@ -82,6 +86,7 @@ class IkNodeConfig:
     resync_threshold_rad: float = 0.1
     precise_timing: bool = True
     spin_margin_s: float = 0.0005
+    tracking_warn_m: float = 0.05
 
     def servo_config(self) -> ServoConfig:
         """The ServoConfig these parameters describe."""
@@ -103,6 +108,7 @@ class IkNode(Node):
         watch_parameters(self, lambda: self.cfg, self._apply_config, _check_config)
         self.gripper = GripperRamp(1.0 / self.cfg.rate_hz)  # starts at the first measured opening
         self.q_measured = None
+        self.target_position = None  # (3,) last accepted target, m
         self._last_warn = {}
         self._last_status = None
         self._last_status_time = -np.inf
@@ -192,6 +198,8 @@ class IkNode(Node):
         verdict = self.servo.set_target((p.x, p.y, p.z), (o.x, o.y, o.z, o.w), self._now(),
                                         msg.header.frame_id)
         self.counts['accepted' if verdict.accepted else 'rejected'] += 1
+        if verdict.accepted:
+            self.target_position = np.array([p.x, p.y, p.z])
         if not verdict.accepted:
             self._warn(f'target rejected ({verdict.status}): {verdict.message}')
 
@@ -233,7 +241,20 @@ class IkNode(Node):
             values.update(position_error_m=ik.position_error_m,
                           rotation_error_rad=ik.rotation_error_rad, iterations=ik.iterations)
         message = f'{cmd.status}: {cmd.status_message}' if cmd.status_message else cmd.status
+        error = self.tracking_error()
+        if error is not None:
+            values['tracking_error_m'] = error
+            if error > self.cfg.tracking_warn_m and cmd.status not in (STATUS_HOLDING,):
+                level = 'error' if level == 'error' else 'warn'
+                message += (f'; tracking error {100 * error:.1f} cm above {100 * self.cfg.tracking_warn_m:.1f} cm: '
+                            f'the arm is not following the commanded path')
         self.status_pub.publish(make_status(NODE_NAME, level, message, values))
+
+    def tracking_error(self):
+        """Distance between the measured tcp and the last accepted target, m (None before both)."""
+        if self.q_measured is None or self.target_position is None:
+            return None
+        return float(np.linalg.norm(self.servo.kin.fk(self.q_measured).position - self.target_position))
 
 
 def _check_config(cfg) -> str:
