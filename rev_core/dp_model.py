@@ -9,9 +9,12 @@ of every chunk and re-plans (a sliding window); H = 2 (N2 - 1) + 1 by default:
     chunk        [0]  [1]  ... [N2-1]    ...   [H-1]
                  known |<-- executed -->|<-- predicted, not executed -->|
 
-Entry 0 (the current pose) is inpainted; the head denoises the pose residual
-(chunk - chunk[0]) * delta_scale in normalised units and the gripper (normalised, -1 open / +1
-closed) as it is. The condition tokens are [observation, step j, point]; the point token
+Entry 0 (the current pose) is inpainted. The head denoises the chunk in normalised units,
+absolute (`chunk: absolute`, the default since the first pick_place run) or as the pose residual
+(chunk - chunk[0]) * delta_scale (`chunk: residual`; the gripper stays absolute). Residual
+chunks compound the tracking lag: the demonstrations are measured poses, so commanding them
+leaves the arm behind, and each chunk starts from where the arm is rather than where the
+demonstration was at that step (the first 8000-step pick_place run never reached the cube). The condition tokens are [observation, step j, point]; the point token
 is built from (normalised point, 1) or (0, 0, 0, 0) when no point is given, so the same
 network also runs unconditioned (the `guided` baseline uses that mode).
 
@@ -48,9 +51,13 @@ def chunk_horizon(n2: int) -> int:
     return 2 * (n2 - 1) + 1
 
 
+CHUNK_ABSOLUTE, CHUNK_RESIDUAL = 'absolute', 'residual'
+
+
 def method_info(cfg: RevConfig) -> dict:
-    """The `method.json` of a dp_concat checkpoint (chunk length and residual scale)."""
-    return {'method': DP_CONCAT, 'horizon': chunk_horizon(cfg.trajectory.n2), 'delta_scale': DELTA_SCALE}
+    """The `method.json` of a new dp_concat checkpoint (chunk length, parameterisation, residual scale)."""
+    return {'method': DP_CONCAT, 'horizon': chunk_horizon(cfg.trajectory.n2), 'chunk': CHUNK_ABSOLUTE,
+            'delta_scale': DELTA_SCALE}
 
 
 def chunk_at(fine: np.ndarray, start: int, horizon: int) -> np.ndarray:
@@ -75,11 +82,15 @@ class DpModel(nn.Module):
         delta_scale: the head denoises (chunk - chunk[0]) * delta_scale.
     """
 
-    def __init__(self, cfg: RevConfig, horizon: int | None = None, delta_scale: float = DELTA_SCALE):
+    def __init__(self, cfg: RevConfig, horizon: int | None = None, delta_scale: float = DELTA_SCALE,
+                 chunk: str = CHUNK_ABSOLUTE):
         super().__init__()
+        if chunk not in (CHUNK_ABSOLUTE, CHUNK_RESIDUAL):
+            raise ValueError(f'chunk must be {CHUNK_ABSOLUTE!r} or {CHUNK_RESIDUAL!r}, got {chunk!r}')
         self.cfg = cfg
         self.horizon = horizon or chunk_horizon(cfg.trajectory.n2)
         self.delta_scale = float(delta_scale)
+        self.absolute = chunk == CHUNK_ABSOLUTE
         width, f = cfg.global_head.width, cfg.encoder.feature_dim
         self.encoder = make_encoder(cfg.encoder)
         self.obs = nn.Linear(f, width)
@@ -101,13 +112,17 @@ class DpModel(nn.Module):
         return m
 
     def to_delta(self, chunk: torch.Tensor) -> torch.Tensor:
-        """(B, H, 8) normalised chunk -> pose residual from its entry 0 (scaled); gripper as is."""
+        """(B, H, 8) normalised chunk -> what the head denoises (itself, or the scaled pose residual)."""
+        if self.absolute:
+            return chunk
         out = chunk.clone()
         out[..., A.POSE] = (chunk[..., A.POSE] - chunk[:, :1, A.POSE]) * self.delta_scale
         return out
 
     def from_delta(self, delta: torch.Tensor, start: torch.Tensor) -> torch.Tensor:
         """Inverse of to_delta given the (B, 8) normalised start action."""
+        if self.absolute:
+            return delta
         out = delta.clone()
         out[..., A.POSE] = start[:, None, A.POSE] + delta[..., A.POSE] / self.delta_scale
         return out

@@ -22,7 +22,7 @@ import torch
 from rev_core import actions as A
 from rev_core import checkpoint as ck
 from rev_core.config import RevConfig
-from rev_core.dp_model import DELTA_SCALE, METHOD_FILE, DpModel, point_token
+from rev_core.dp_model import CHUNK_RESIDUAL, DELTA_SCALE, METHOD_FILE, DpModel, point_token
 from rev_core.guidance import guidance_step, guided_ddim_sample
 from rev_core.policy import RevPolicy, Segment
 
@@ -34,7 +34,7 @@ def load_dp_model(ckpt_dir):
     from pathlib import Path
     info = ck.load_json(Path(ckpt_dir) / METHOD_FILE)
     cfg = ck.load_config(ckpt_dir)
-    model = DpModel(cfg, info.get('horizon'), info.get('delta_scale', DELTA_SCALE))
+    model = DpModel(cfg, info.get('horizon'), info.get('delta_scale', DELTA_SCALE), info.get('chunk', CHUNK_RESIDUAL))
     ck.load_into(model, Path(ckpt_dir) / ck.EMA_FILE)
     return model.eval(), cfg, ck.load_normalizer(ckpt_dir), info
 
@@ -146,6 +146,7 @@ class DpPolicy:
             cond = self.model.condition(feat, torch.tensor([self._steps]), point_token(pt, has))
             mask = self.model.known_mask(1)
             known = torch.zeros(1, self.model.horizon, A.ACTION_DIM)
+            known[0, 0] = self.model.to_delta(start[:, None].expand(1, self.model.horizon, A.ACTION_DIM))[0, 0]
             known[0, 0, A.GRIPPER] = start[0, A.GRIPPER]
 
             def denoise(z, t):
@@ -165,14 +166,13 @@ class DpPolicy:
         if self.guidance_scale <= 0 or not self.release.active:
             return None
         off, sc = (torch.as_tensor(v[A.TRANS], dtype=torch.float32) for v in (self.norm.offset, self.norm.scale))
-        point, ds = self._tensor(self.release.point), self.model.delta_scale
+        point = self._tensor(self.release.point)
 
         def guide(x0):
-            pos = (start[:, None, A.TRANS] + x0[..., A.TRANS] / ds) * sc + off  # (1, H, 3) m
-            moved = guidance_step(pos, point, self.guidance_scale)
-            out = x0.clone()
-            out[..., A.TRANS] = ((moved - off) / sc - start[:, None, A.TRANS]) * ds
-            return out
+            x = self.model.from_delta(x0, start).clone()  # (1, H, 8) normalised chunk
+            x[..., A.TRANS] = (guidance_step(x[..., A.TRANS] * sc + off, point, self.guidance_scale) - off) / sc
+            x[:, 0] = start  # entry 0 stays the current pose (it is inpainted anyway)
+            return self.model.to_delta(x)
         return guide
 
     def _wire(self, x: np.ndarray) -> np.ndarray:

@@ -108,6 +108,8 @@ def _evaluate(out: Path, cfg, data, model, ema: Ema, evaluate, step: int, evals:
         shutil.rmtree(out / BEST_DIR, ignore_errors=True)
         candidate.rename(out / BEST_DIR)
         record['best'] = True
+    else:
+        shutil.rmtree(candidate, ignore_errors=True)
     with open(out / EVAL_LOG_FILE, 'a') as f:
         f.write(json.dumps(record) + '\n')
     bar.write(f'eval at step {step}: success {100 * rate:.0f}%{" (best so far)" if record.get("best") else ""}')

@@ -18,7 +18,7 @@ train: {batch_size: 4, warmup_steps: 1, log_every: 1, checkpoint_every: 1000}
 """
 
 
-def rev(*args, timeout=120):
+def rev(*args, timeout=400):  # a guard against hangs on a loaded machine, not a speed check
     proc = subprocess.run([sys.executable, '-m', 'rev_ros.cli.main', *args], capture_output=True, text=True,
                           timeout=timeout)
     assert proc.returncode == 0, proc.stdout + proc.stderr

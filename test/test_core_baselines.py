@@ -56,6 +56,11 @@ def test_dp_training_set_chunks_start_at_the_current_pose():
     assert np.array_equal(chunk_at(fine, 7, 5)[:, 0], [7, 8, 9, 9, 9])
     loss = DpModel(cfg).compute_loss(batch)
     assert loss['loss'].requires_grad and torch.isfinite(loss['loss'])
+    residual = DpModel(cfg, chunk='residual')
+    delta = residual.to_delta(batch[CHUNK])
+    assert torch.all(delta[:, 0, :7] == 0)
+    assert torch.allclose(residual.from_delta(delta, batch[CHUNK][:, 0]), batch[CHUNK], atol=1e-6)
+    assert DpModel(cfg).to_delta(batch[CHUNK]) is batch[CHUNK]  # absolute chunks (the default)
 
 
 def test_guidance_step_pulls_the_nearest_entry_onto_the_point():

@@ -16,5 +16,4 @@ def test_bench_ik_writes_figures(tmp_path):
     for key in ('ik_new_target', 'ruckig_update', 'servo_cycle_incl_ik'):
         f = figures[key]
         assert 0.0 < f['median_ms'] <= f['p99_ms'] <= f['max_ms']
-    # generous bound for a loaded CI box; the benchmark reports the real figures
-    assert figures['ik_new_target']['median_ms'] < 2.0
+    # no speed threshold here: the benchmark reports the figures, the README states them

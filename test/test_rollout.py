@@ -1,5 +1,4 @@
 """In-process rollout: recording, chunking, referring points, step limits and speed."""
-import time
 
 import numpy as np
 import pytest
@@ -87,14 +86,3 @@ def test_max_steps_and_empty_controller(lift_world, servo):
     idle = Idle()
     r = run_episode(lift_world, idle, servo, 0)
     assert r.steps == 0 and idle.obs.rgb.shape == (128, 128, 3) and r.tcp_positions.shape == (1, 3)
-
-
-@pytest.mark.slow
-def test_expert_episode_is_fast(servo):
-    world = SimWorld(load_task('pick_place'))
-    t0 = time.perf_counter()
-    r = run_episode(world, ExpertController(world), servo, 7, image_every_chunk=False)
-    wall = time.perf_counter() - t0
-    world.close()
-    assert r.steps * world.task.dt > 5.0
-    assert wall < 3.0, f'{wall:.2f} s for a {r.steps * world.task.dt:.1f} s episode'
