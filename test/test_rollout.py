@@ -86,3 +86,26 @@ def test_max_steps_and_empty_controller(lift_world, servo):
     idle = Idle()
     r = run_episode(lift_world, idle, servo, 0)
     assert r.steps == 0 and idle.obs.rgb.shape == (128, 128, 3) and r.tcp_positions.shape == (1, 3)
+
+
+def test_time_scaling_extends_the_step_limit(lift_world, servo):
+    """Targets a controller adds by slowing down (added_steps) do not count against the limit."""
+    hold = lift_world.tcp_pose().copy()
+
+    class Slowing:
+        """Holds the start pose in chunks of 8, and reports 4 of every 8 as added by time scaling."""
+
+        def reset(self, obs):
+            self.added_steps, self.chunks = 0, 0
+
+        def next_chunk(self, obs):
+            self.chunks += 1
+            if self.chunks > 10:
+                return []
+            self.added_steps += 4
+            return [(hold, 0.08)] * 8
+
+    r = run_episode(lift_world, Slowing(), servo, 0, max_steps=60)
+    assert r.steps == 80   # 10 chunks of 8: the 40 added targets extended the 60-step limit
+    r = run_episode(lift_world, Slowing(), servo, 0, max_steps=20)
+    assert r.steps < 80

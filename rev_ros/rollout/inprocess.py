@@ -167,7 +167,9 @@ def run_episode(world, controller, servo, seed: int, *, max_steps: int | None = 
         controller: object with reset(obs) and next_chunk(obs) -> list of (pose7, gripper_m).
         servo: rev_ros.arm.servo.ArmServo whose rate_hz equals the physics rate.
         seed: layout seed.
-        max_steps: control-step limit; defaults to world.task.max_steps.
+        max_steps: control-step limit; defaults to world.task.max_steps. Targets a controller
+            adds by slowing down near a referring point (its `added_steps`) extend the limit by
+            as many steps: the limit is meant for the nominal plan, not for the slow-down.
         referring_point: (3,) point in base_link the tcp should pass (m); also handed to the
             controller's set_referring_point(p) when it has one. For a -via task without a
             point, the episode's via point (sim_bridge.referring_points.episode_via_point) is used.
@@ -199,14 +201,17 @@ def run_episode(world, controller, servo, seed: int, *, max_steps: int | None = 
         controller.set_referring_point(point)
     track = _Track(world, point)
     steps = 0
-    while steps < max_steps:
+    def limit():
+        return max_steps + int(getattr(controller, 'added_steps', 0))
+
+    while steps < limit():
         chunk = controller.next_chunk(obs)
         if not chunk:
             break
         if on_chunk is not None:
             on_chunk(chunk, obs)
         for pose7, opening in chunk:
-            if steps >= max_steps:
+            if steps >= limit():
                 break
             track.target(pose7, opening)
             _hold_target(world, servo, pose7, opening, substeps, rec, track)

@@ -85,6 +85,7 @@ class PolicyController:
         """Start an episode from the observed tcp pose (SimObservation-like: tcp_pose, gripper_m)."""
         self.policy.reset(np.asarray(obs.tcp_pose, dtype=float), opening_to_binary(obs.gripper_m))
         self.last_segment = None
+        self.added_steps = 0  # targets added by time scaling this episode (they extend its time limit)
         if self.referring_points:
             self.set_referring_points(self.referring_points)
 
@@ -129,8 +130,10 @@ class PolicyController:
             return chunk
         from rev_ros.rollout.time_scaling import time_scale
         pinv, max_qd = self._joint_model(q6)
-        return time_scale(segment.poses[0], chunk, self.cfg.control_dt, self.cfg.referring_max_speed_mps,
-                          pinv, max_qd, self.cfg.referring_dwell if ends else 0)
+        scaled = time_scale(segment.poses[0], chunk, self.cfg.control_dt, self.cfg.referring_max_speed_mps,
+                            pinv, max_qd, self.cfg.referring_dwell if ends else 0)
+        self.added_steps = getattr(self, 'added_steps', 0) + len(scaled) - len(chunk)
+        return scaled
 
     def _joint_model(self, q6):
         """(J^+ (6, 6), allowed joint speeds (6,)) at joints q6, or (None, None) without q6."""
