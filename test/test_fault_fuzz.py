@@ -10,7 +10,7 @@ speed of the URDF. `rev bench faults` runs the long version.
 import pytest
 
 from rev_ros.bench._fault_rig import VIOLATION_KEYS
-from rev_ros.bench._fault_scenarios import fuzz_ik_node, fuzz_recorder, fuzz_sim_bridge
+from rev_ros.bench._fault_scenarios import fuzz_ik_node, fuzz_policy_node, fuzz_recorder, fuzz_sim_bridge
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -50,3 +50,20 @@ def test_recorder_survives_fuzzing_and_its_bag_reads_back(tmp_path):
     _assert_clean(result, 'recorder_node')
     assert result['bag_readable'], result.get('bag_error')
     assert result['joint_states_read'] > 0 and result['skipped'], result
+
+
+def test_policy_node_survives_fuzzing_in_the_full_stack(tmp_path):
+    """policy_node (with the sim bridge and ik_node) under >= 2,000 mixed messages on each of its
+    subscriptions: no exit, no traceback, every target finite and inside the workspace box,
+    every joint command within the limits."""
+    result = fuzz_policy_node(N_PER_TOPIC, SEED, tmp_path, seconds=12.0)
+    for name in ('policy_node', 'ik_node', 'sim_bridge_node'):
+        _assert_clean(result, name)
+    print('policy_node under fuzzing:', {k: result[k] for k in ('targets', 'bad_targets', 'states_seen')},
+          result['commands'])
+    assert result['targets'] > 100, 'the target stream should keep flowing'
+    assert result['bad_targets'] == 0
+    commands = result['commands']
+    assert commands['messages'] > 1000
+    assert {k: commands[k] for k in VIOLATION_KEYS} == {k: 0 for k in VIOLATION_KEYS}, commands
+    assert 'running' in result['states_seen']   # the valid points did start an episode

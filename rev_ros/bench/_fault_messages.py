@@ -180,3 +180,63 @@ def color_image(rng, size: int = 16) -> tuple:
         data = data[:0]
     msg.data = data.tobytes()
     return kind, msg
+
+
+HOSTILE_POINTS = ('nan', 'inf', 'huge', 'unknown_frame', 'empty_frame', 'out_of_workspace', 'under_table',
+                  'burst_move')
+
+
+def referring_point(rng, valid_point) -> tuple:
+    """(kind, PointStamped) for referring_point: valid = near `valid_point` (3,) in base_link."""
+    from geometry_msgs.msg import PointStamped
+    msg = PointStamped()
+    msg.header.frame_id = robot.BASE_FRAME
+    p = np.asarray(valid_point, float) + rng.normal(0.0, 0.01, 3)
+    kind = 'valid'
+    if rng.random() >= VALID_SHARE:
+        kind = HOSTILE_POINTS[rng.integers(len(HOSTILE_POINTS))]
+        if kind == 'nan':
+            p = np.full(3, np.nan)
+        elif kind == 'inf':
+            p = p.copy()
+            p[rng.integers(3)] = np.inf
+        elif kind == 'huge':
+            p = rng.choice([-1, 1], 3) * 10.0 ** rng.uniform(3, 300, 3)
+        elif kind == 'unknown_frame':
+            msg.header.frame_id = 'map_of_nowhere'
+        elif kind == 'empty_frame':
+            msg.header.frame_id = ''
+        elif kind == 'out_of_workspace':
+            p = np.array([1.5, 0.0, 0.3])
+        elif kind == 'under_table':
+            p = np.array([0.3, 0.0, -0.2])
+        elif kind == 'burst_move':  # a valid point that jumps around: coalescing must cope
+            p = np.asarray(valid_point, float) + rng.uniform(-0.08, 0.08, 3)
+    msg.point.x, msg.point.y, msg.point.z = (float(v) for v in p)
+    return kind, msg
+
+
+HOSTILE_PATHS = ('nan_pose', 'empty', 'long', 'unknown_frame', 'mixed_frames', 'huge')
+
+
+def referring_path(rng, valid_point) -> tuple:
+    """(kind, nav_msgs/Path) for referring_path: valid = two points near `valid_point`."""
+    from nav_msgs.msg import Path
+    count, kind = 2, 'valid'
+    if rng.random() >= VALID_SHARE:
+        kind = HOSTILE_PATHS[rng.integers(len(HOSTILE_PATHS))]
+        count = {'empty': 0, 'long': 5000}.get(kind, 3)
+    msg = Path()
+    msg.header.frame_id = 'map_of_nowhere' if kind == 'unknown_frame' else robot.BASE_FRAME
+    for i in range(count):
+        pose = PoseStamped()
+        pose.header.frame_id = 'elsewhere' if kind == 'mixed_frames' and i == 1 else msg.header.frame_id
+        p = np.asarray(valid_point, float) + np.array([0.0, 0.03 * i, 0.0])
+        if kind == 'nan_pose' and i == 1:
+            p = np.full(3, np.nan)
+        if kind == 'huge':
+            p = p * 1e200
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in p)
+        pose.pose.orientation.w = 1.0
+        msg.poses.append(pose)
+    return kind, msg

@@ -95,6 +95,67 @@ def fuzz_ik_node(n_per_topic: int, seed: int, log_dir, seconds: float = 12.0) ->
     return {**result, **stopped}
 
 
+def fuzz_policy_node(n_per_topic: int, seed: int, log_dir, seconds: float = 12.0) -> dict:
+    """policy_node in the full stack (sim bridge, ik_node) while its subscriptions get mixed
+    hostile messages: referring points and paths, camera images and joint states.
+
+    Returns:
+        {'sent', 'started', 'alive', 'commands': command_violations(...) of joint_ctrl_single,
+         'targets': count, 'bad_targets': non-finite or outside the policy's workspace box,
+         'states_seen': policy states reported, 'exit_codes', 'problems'}.
+    """
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from geometry_msgs.msg import PointStamped, PoseStamped
+    from nav_msgs.msg import Path
+    from sensor_msgs.msg import Image
+
+    from rev_msgs_py import qos
+    from rev_ros.bench._fault_rig import RECORD_ALL
+    from rev_ros.nodes.policy_config import PolicyNodeConfig
+    ns = fresh_namespace('fuzz_policy')
+    procs = [launch('sim_bridge_node', ns, log_dir, ('camera_hz:=30.0', 'camera_width:=128', 'camera_height:=128',
+                                                     'seed:=1000')),
+             launch('ik_node', ns, log_dir), launch('policy_node', ns, log_dir)]
+    driver = Driver(ns)
+    states, targets = [], []
+    n = driver.node
+    n.create_subscription(DiagnosticStatus, f'{ns}/{topics.POLICY_STATUS}',
+                          lambda m: states.append({kv.key: kv.value for kv in m.values}.get('state')), RECORD_ALL)
+    n.create_subscription(PoseStamped, f'{ns}/{topics.TARGET_POSE}',
+                          lambda m: targets.append([m.pose.position.x, m.pose.position.y, m.pose.position.z]),
+                          RECORD_ALL)
+    point_pub = n.create_publisher(PointStamped, f'{ns}/{topics.REFERRING_POINT}', qos.COMMANDS)
+    path_pub = n.create_publisher(Path, f'{ns}/referring_path', qos.COMMANDS)
+    image_pub = n.create_publisher(Image, f'{ns}/{topics.COLOR_IMAGE}', qos.SENSOR_DATA)
+    valid = np.array([0.25, 0.05, 0.2])
+    try:
+        started = driver.wait_for(lambda: 'ready' in states and driver.rec.states, 180.0, procs)
+        rng = np.random.default_rng(seed)
+
+        def real_q():
+            return driver.rec.states[-1][1] if driver.rec.states else robot.HOME_Q
+
+        streams = {
+            'referring_point': (point_pub, lambda r, t: fm.referring_point(r, valid)),
+            'referring_path': (path_pub, lambda r, t: fm.referring_path(r, valid)),
+            'camera/color/image_raw': (image_pub, lambda r, t: fm.color_image(r, size=128)),
+            'joint_states': (driver.states, lambda r, t: fm.joint_state(r, real_q(), 0.08)),
+        }
+        sent = _publish_mixed(driver, rng, streams, n_per_topic, seconds, burst=4) if started else {}
+        driver.spin_for(2.0)
+        alive = all(p.alive() for p in procs)
+        cfg = PolicyNodeConfig()
+        lo, hi = np.asarray(cfg.workspace_min), np.asarray(cfg.workspace_max)
+        xyz = np.asarray(targets, float).reshape(-1, 3)
+        bad = ~np.all(np.isfinite(xyz), axis=1) | np.any((xyz < lo - 0.05) | (xyz > hi + 0.05), axis=1)
+        result = {'sent': sent, 'started': bool(started), 'alive': alive,
+                  'commands': command_violations([c for _, c in driver.rec.commands], RATE_HZ),
+                  'targets': len(xyz), 'bad_targets': int(np.sum(bad)), 'states_seen': sorted(set(states) - {None})}
+    finally:
+        stopped = _finish(procs, driver)
+    return {**result, **stopped}
+
+
 def fuzz_sim_bridge(n_per_topic: int, seed: int, log_dir, seconds: float = 10.0) -> dict:
     """sim_bridge_node with mixed hostile joint_ctrl_single commands; its joint_states are checked.
 

@@ -1,7 +1,8 @@
 """Fault tolerance of the arm-side nodes: long hostile fuzzing, signal stops and kill -9 over DDS.
 
 The long version of test/test_fault_*.py: `--messages` mixed valid / hostile messages on every
-subscribed topic of ik_node, sim_bridge_node and recorder_node; `--rounds` rounds that start the
+subscribed topic of ik_node, sim_bridge_node, recorder_node and policy_node (the latter in the
+full stack: referring points and paths, images, joint states); `--rounds` rounds that start the
 three nodes together and stop them mid-work with SIGINT / SIGTERM (alternating); one kill -9
 mid-motion of the target source, ik_node and sim_bridge_node each. Figures: node exits,
 traceback lines, NaN commands, limit violations of ik_node's joint_ctrl_single stream (position,
@@ -15,8 +16,8 @@ import time
 from pathlib import Path
 
 from rev_ros.bench._fault_rig import VIOLATION_KEYS
-from rev_ros.bench._fault_scenarios import (SYSTEM, VICTIMS, fuzz_ik_node, fuzz_recorder, fuzz_sim_bridge,
-                                            kill_and_recover, signal_rounds)
+from rev_ros.bench._fault_scenarios import (SYSTEM, VICTIMS, fuzz_ik_node, fuzz_policy_node, fuzz_recorder,
+                                            fuzz_sim_bridge, kill_and_recover, signal_rounds)
 
 MESSAGES_PER_S = 170  # per topic: 10,000 messages take about a minute
 
@@ -34,7 +35,8 @@ def _fuzz(n: int, seed: int, logs) -> dict:
     seconds = max(5.0, n / MESSAGES_PER_S)
     runs = {'ik_node': fuzz_ik_node(n, seed, logs, seconds),
             'sim_bridge_node': fuzz_sim_bridge(n, seed + 1, logs, seconds),
-            'recorder_node': fuzz_recorder(n, seed + 2, logs, seconds)}
+            'recorder_node': fuzz_recorder(n, seed + 2, logs, seconds),
+            'policy_node': fuzz_policy_node(n, seed + 3, logs, seconds)}
     out = {}
     for name, r in runs.items():
         sent = r.get('sent', {})
@@ -47,13 +49,17 @@ def _fuzz(n: int, seed: int, logs) -> dict:
     out['ik_node']['stale_status_words'] = runs['ik_node']['stale_status_words']
     out['sim_bridge_node'].update(states=runs['sim_bridge_node']['states'],
                                   bad_states=runs['sim_bridge_node']['bad_states'])
+    pol = runs['policy_node']
+    out['policy_node'].update(commands=pol['commands'], targets=pol['targets'], bad_targets=pol['bad_targets'],
+                              states_seen=pol['states_seen'])
     rec = runs['recorder_node']
     out['recorder_node'].update(bag_readable=rec['bag_readable'], skipped_when_read=rec.get('skipped'))
     return out
 
 
 def _totals(fuzz: dict, signals: dict, kills: dict) -> dict:
-    streams = [fuzz['ik_node']['commands']] + [k['commands'] for k in kills.values() if 'commands' in k]
+    streams = [fuzz['ik_node']['commands'], fuzz['policy_node']['commands']] + [
+        k['commands'] for k in kills.values() if 'commands' in k]
     return {
         'node_exits': sum(f['exited'] for f in fuzz.values()),
         'tracebacks': sum(f['traceback_lines'] for f in fuzz.values())
