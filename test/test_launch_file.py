@@ -27,7 +27,7 @@ def test_task_selects_that_tasks_bundled_checkpoint():
     assert specs['sim_bridge_node']['parameters'][1] == {'task': 'lift', 'seed': 1000}
     explicit = module.node_specs(resolved(module, task='lift', checkpoint='/ckpt/mine'), SHARE)
     assert explicit[-1]['parameters'][1]['checkpoint'] == '/ckpt/mine'
-    for name in ('lift', 'pick_place'):
+    for name in ('lift', 'pick_place', 'push'):
         assert (ROOT / 'checkpoints' / name / 'config.json').is_file()
 
 
