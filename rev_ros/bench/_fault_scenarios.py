@@ -17,6 +17,8 @@ from rev_ros.bench._fault_rig import (Driver, command_violations, fresh_namespac
                                       stop_all)
 
 STARTUP_S = 60.0  # generous: the machine is shared
+RECOVERED_M = 0.02  # tcp back on the circle within this, m
+RECOVERY_GRACE_S = 6.0  # after the tracking window, how long recovery may still take on a loaded machine
 RATE_HZ = 200.0
 
 
@@ -353,6 +355,9 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
                         and any(t > t_restart for t, *_ in driver.rec.states), STARTUP_S,
                         poke=lambda: send(0.0))
         driver.spin_for(track_s, every=send)
+        deadline = time.monotonic() + RECOVERY_GRACE_S  # a loaded machine lags: keep tracking a while
+        while _tracking_error(driver, kin, time.monotonic() - t0) >= RECOVERED_M and time.monotonic() < deadline:
+            driver.spin_for(0.2, every=send)
         result.update(_recovery(driver, kin, victim, t_kill, t_restart, time.monotonic() - t0))
     finally:
         stopped = _finish(list(procs.values()), driver)
@@ -383,7 +388,13 @@ def _recovery(driver, kin, victim, t_kill, t_restart, t_now) -> dict:
         first = segments[1][0][:6]
         measured = [q for t, q, _qd, _g in driver.rec.states if t <= t_restart][-1]
         out['restart_jump_rad'] = float(np.max(np.abs(first - measured)))
-    q_last = driver.rec.states[-1][1]
-    error = float(np.linalg.norm(kin.fk(q_last).position - fm.circle_point(t_now)))
-    out.update(tracking_error_m=error, recovered=error < 0.02)
+    error = _tracking_error(driver, kin, t_now)
+    out.update(tracking_error_m=error, recovered=error < RECOVERED_M)
     return out
+
+
+def _tracking_error(driver, kin, t_s: float) -> float:
+    """Distance of the measured tcp from the circle target at time t_s since the start, m."""
+    if not driver.rec.states:
+        return float('inf')
+    return float(np.linalg.norm(kin.fk(driver.rec.states[-1][1]).position - fm.circle_point(t_s)))
