@@ -240,8 +240,9 @@ def test_7_arm_side_gone_holds_and_a_jump_restarts(user):
     t0 = time.monotonic()
     fake.spin_for(1.0)
     assert fake.targets_since(t0) == 0, 'targets kept streaming with the arm side gone'
-    fake.q = np.array([0.5, 1.0, -1.0, 0.0, 1.0, 0.0])  # the arm comes back elsewhere
-    ik_pub = fake.node.create_publisher(DiagnosticStatus, topics.IK_STATUS, qos.LATCHED)
+    fake.q = np.array([0.5, 1.0, -1.0, 0.0, 1.0, 0.0])  # the arm comes back elsewhere ...
+    fake.spin_for(0.5)                                   # ... its joint states arrive ...
+    ik_pub = fake.node.create_publisher(DiagnosticStatus, topics.IK_STATUS, qos.LATCHED)  # ... then the IK
     t1 = time.monotonic()
     assert fake.spin_until(lambda: fake.targets_since(t1) >= 5, 20.0), 'did not resume'
     from rev_ros.arm.kinematics import PiperKinematics

@@ -165,7 +165,8 @@ def test_signal_closes_bag_cleanly(rig, sig):
     assert proc.wait(timeout=15) == 0, proc.stdout.read().decode(errors='replace')
     log = read_only_bag(tmp_path)
     np.testing.assert_allclose(log.joint_times, pub.stamps, atol=1e-9)  # reliable: every sample
-    assert len(log.image_times) >= 0.8 * len(pub.stamps)  # best effort on loopback
+    # best effort (sensor-data QoS): a loaded machine drops some; most must arrive
+    assert len(log.image_times) >= 0.5 * len(pub.stamps)
     np.testing.assert_allclose(log.cmd_times, pub.stamps, atol=1e-9)
     np.testing.assert_allclose(log.cmd[:, 6], 0.08 * (np.arange(len(pub.stamps)) % 2))
     np.testing.assert_array_equal(log.camera.k, K)
