@@ -20,5 +20,7 @@ ROUNDS_PER_SIGNAL = 5
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def test_nodes_stop_cleanly_mid_work(tmp_path, sig):
     result = signal_rounds(ROUNDS_PER_SIGNAL, tmp_path, work_s=0.5, signals=(sig,))
-    assert result['failures'] == [], result['failures']
+    details = [(f['round'], f['signal'], f['node'], f['exit_code'], f['problems'],
+                open(f['log']).read()[-1500:]) for f in result['failures']]
+    assert result['failures'] == [], details
     assert result['clean'] == {n: ROUNDS_PER_SIGNAL for n in SYSTEM}
