@@ -8,7 +8,7 @@ policy_node:
     interpolator: ldh         # ldh | linear | cubic | min_snap
     method: rev               # rev | none | guided | dp_concat (rev_core.methods.load_method; start-up only)
     control_rate_hz: 30.0
-    lookahead: 10              # targets left (333 ms) when the next segment is planned
+    lookahead: 3               # targets left (100 ms) when the next segment is planned
     camera_timeout_s: 0.5
     step_budget_ms: 100.0
     auto_start: false         # wait in 'ready' for rev/reset or a referring point

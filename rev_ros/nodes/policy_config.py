@@ -61,7 +61,7 @@ class PolicyNodeConfig:
     interpolator: str = 'ldh'
     method: str = 'rev'
     control_rate_hz: float = 30.0
-    lookahead: int = 10
+    lookahead: int = 3
     camera_timeout_s: float = 0.5
     step_budget_ms: float = 100.0
     auto_start: bool = False
