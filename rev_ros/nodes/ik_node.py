@@ -310,7 +310,7 @@ class CommandLoop:
     def stop(self) -> None:
         """Stop after the current cycle."""
         self.running = False
-        self.thread.join(timeout=1.0)
+        self.thread.join(timeout=5.0)  # a loaded machine may deschedule it: wait it out before destroy
 
 
 def _measured_gripper(msg: JointState) -> float:
