@@ -81,7 +81,11 @@ class PolicyNode(Node):
         self.frames = known_frames(self.cfg)
         from rev_ros.arm.kinematics import PiperKinematics
         from rev_ros.rollout.policy_controller import PolicyController
+        from rev_ros.arm.joint_gate import JointStateGate
         self.kin = PiperKinematics()
+        # the same plausibility gate as ik_node: a forged or impossible state never becomes the
+        # pose an episode restarts from or a hold target
+        self.joint_gate = JointStateGate(self.kin.lower, self.kin.upper, robot.ARM_MAX_VELOCITY)
         self.controller = PolicyController(policy or self._load_policy(), self._controller_config(self.cfg))
         self.controller.policy.retarget_m = self.cfg.retarget_m
         self.planner = PlannerThread(self.controller)
@@ -187,8 +191,10 @@ class PolicyNode(Node):
         except MessageError as err:
             self._warn(f'joint state rejected: {err}', key='joint_state')
             return
-        if not np.all(np.isfinite(q)) or np.any(np.abs(q) > 2 * np.pi):
-            self._warn('joint state rejected: positions not finite or beyond 2 pi', key='joint_state')
+        verdict = self.joint_gate.check(np.asarray(q, dtype=float), time.monotonic())
+        if not verdict.accepted:  # NaN, beyond the limits, or faster than the joints can move
+            if not verdict.reason.startswith('waiting for consistent'):  # start-up confirmation: quiet
+                self._warn(f'joint state rejected: {verdict.reason}', key='joint_state')
             return
         tcp = self.kin.fk(q).as_vector()
         if self.tcp_pose is not None and self.episode_active:
