@@ -110,7 +110,7 @@ def inpaint(z, known, mask, schedule: NoiseSchedule, t, context: str, noise=None
 @torch.no_grad()
 def ddim_sample(denoise_fn: DenoiseFn, schedule: NoiseSchedule, known: torch.Tensor,
                 mask: torch.Tensor, steps: int, generator: torch.Generator | None = None,
-                context: str | None = None) -> torch.Tensor:
+                context: str | None = None, noise_scale: float = 1.0) -> torch.Tensor:
     """Deterministic DDIM (eta = 0) with inpainting of the known entries.
 
     Args:
@@ -121,13 +121,15 @@ def ddim_sample(denoise_fn: DenoiseFn, schedule: NoiseSchedule, known: torch.Ten
         steps: number of DDIM steps.
         generator: random generator for the initial noise.
         context: 'clean' or 'noised' (default: the schedule's config).
+        noise_scale: temperature of the initial noise z_T ~ N(0, noise_scale^2); 1 is the
+            trained distribution, smaller values trade sample diversity for precision.
 
     Returns:
         (B, L, D) sample with result[mask] == known[mask] exactly.
     """
     context = context or schedule.cfg.inpaint_context
     mask = mask.bool()
-    z = torch.randn(known.shape, generator=generator, dtype=known.dtype, device=known.device)
+    z = noise_scale * torch.randn(known.shape, generator=generator, dtype=known.dtype, device=known.device)
     ts = schedule.ddim_timesteps(steps)
     abar = schedule.alphas_cumprod.tolist()
     for n, t in enumerate(ts):

@@ -121,10 +121,13 @@ class RevPolicy:
             machine 2 threads gave p99 step times of seconds against ~35 ms with 1.
         retarget_m: a point list moved by at most this much per point (m) keeps its slots and
             the history (a moving point); a larger move is a new list.
+        noise_scale: temperature of the sampler's initial noise (1 = as trained; see
+            `rev_core.diffusion.ddim_sample`).
     """
 
     def __init__(self, model, cfg, normalizer, device='cpu', ddim_steps=None, tpp_every=None,
-                 interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1, retarget_m=POINT_RETARGET_M):
+                 interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1, retarget_m=POINT_RETARGET_M,
+                 noise_scale=1.0):
         if interpolator != INTERPOLATOR_LDH and interpolator not in INTERPOLATORS:
             raise ValueError(f'interpolator must be ldh or one of {sorted(INTERPOLATORS)}')
         if tpp_every is not None and tpp_every < 1:
@@ -138,6 +141,9 @@ class RevPolicy:
         self.generator = torch.Generator().manual_seed(seed)
         self.tpp_calls = 0
         self.retarget_m = float(retarget_m)
+        if not 0.0 <= float(noise_scale) <= 1.0:
+            raise ValueError(f'noise_scale must be in 0..1, got {noise_scale}')
+        self.noise_scale = float(noise_scale)
         self.points: list[np.ndarray] = []   # referring points in order, m
         self.ks: list[int | None] = []       # their slots (None = not assigned)
         self._history: list[np.ndarray] = []
@@ -145,10 +151,11 @@ class RevPolicy:
 
     @classmethod
     def from_checkpoint(cls, ckpt_dir, device='cpu', ddim_steps=None, tpp_every=None,
-                        interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1) -> 'RevPolicy':
+                        interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1, noise_scale=1.0) -> 'RevPolicy':
         """Load the EMA weights of a checkpoint directory (CheckpointError if unusable)."""
         model, cfg, normalizer = load_model(ckpt_dir, ema=True)
-        return cls(model, cfg, normalizer, device, ddim_steps, tpp_every, interpolator, seed, num_threads)
+        return cls(model, cfg, normalizer, device, ddim_steps, tpp_every, interpolator, seed, num_threads,
+                   noise_scale=noise_scale)
 
     # ----------------------------------------------------------------- state
     @property
@@ -325,7 +332,7 @@ class RevPolicy:
         def denoise(z, t):
             return self.model.gdh(z, m, t, feat)
         z = ddim_sample(denoise, self.model.schedule, self._tensor(self.norm.normalize(known))[None],
-                        m, self.ddim_steps, self.generator)
+                        m, self.ddim_steps, self.generator, noise_scale=self.noise_scale)
         return self._to_physical(z[0], known, mask)
 
     def _interpolate(self, anchors: np.ndarray, feat) -> np.ndarray:
@@ -342,7 +349,8 @@ class RevPolicy:
 
         def denoise(z, t):
             return self.model.ldh(z, m, t, feat, pair, seg)
-        z = ddim_sample(denoise, self.model.schedule, known_z, m, self.ddim_steps, self.generator)
+        z = ddim_sample(denoise, self.model.schedule, known_z, m, self.ddim_steps, self.generator,
+                        noise_scale=self.noise_scale)
         return self._to_physical(from_residual(z, pair, scale)[0], known, mask)
 
     def _to_physical(self, z: torch.Tensor, known: np.ndarray, mask: np.ndarray) -> np.ndarray:

@@ -277,6 +277,7 @@ def _register_defaults() -> None:
     register_setting('out_of_reach', lambda f: _one(infeasible_points(f.object_position)['out_of_reach'], False))
     register_setting('two_points', lambda f: ReferringSetting(approach_points(f, 2)))
     register_setting('three_points', lambda f: ReferringSetting(approach_points(f, 3)))
+    register_setting('moving', lambda f: moving_point(f))
 
 
 MULTI_STREAM, MOVING_STREAM = 170647, 181081
@@ -299,8 +300,8 @@ def approach_points(facts: SceneFacts, count: int) -> np.ndarray:
 
 def moving_point(facts: SceneFacts) -> ReferringSetting:
     """The via point moving along a horizontal line at 5-10 cm/s (random direction and speed per
-    seed), clipped into the workspace like a via point; motion(t_s) -> (1, 3). Not registered
-    yet: the harness does not run moving points (register it as 'moving' once it does)."""
+    seed), clipped into the workspace like a via point; motion(t_s) -> (1, 3) (registered as
+    'moving'; RePR there is taken against the point's position at the time of closest approach)."""
     task = facts.task
     start = via_point(task, via_rng(facts.seed), facts.tcp_pose7[:3], facts.object_position)
     rng = np.random.default_rng([int(facts.seed), MOVING_STREAM])

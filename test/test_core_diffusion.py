@@ -77,3 +77,24 @@ def test_ldh_residual_round_trip_and_exact_chord_ends():
     assert torch.all(res[:, [0, -1]] == 0)
     torch.testing.assert_close(from_residual(res, pair, 10.0), seg)
     assert to_residual(seg, pair, 0.0) is seg
+
+
+def test_noise_scale_zero_is_deterministic_and_keeps_inpainting_exact():
+    head, feat = _random_head(12)
+    mask = torch.as_tensor(gdh_mask(4, 12))[None].bool()
+    known = torch.as_tensor(np.random.default_rng(2).normal(size=(1, 12, 8)) * 0.7, dtype=torch.float32)
+    sched = NoiseSchedule(DiffusionConfig(train_steps=50, ddim_steps=6))
+
+    def denoise(z, t):
+        return head(z, mask, t, feat)
+
+    def sample(seed, scale):
+        return ddim_sample(denoise, sched, known, mask, 6, torch.Generator().manual_seed(seed), noise_scale=scale)
+    assert torch.equal(sample(1, 0.0), sample(2, 0.0))  # no noise: the generator no longer matters
+    assert not torch.equal(sample(1, 1.0), sample(2, 1.0))
+    cooled = sample(1, 0.5)
+    assert torch.equal(cooled[mask], known[mask])
+    # a cooler start stays between the noiseless and the trained sample
+    d_cool = (cooled - sample(1, 0.0)).abs().mean()
+    d_full = (sample(1, 1.0) - sample(1, 0.0)).abs().mean()
+    assert d_cool < d_full

@@ -89,3 +89,6 @@ def test_bad_arguments(parts):
         RevPolicy(model, cfg, norm, interpolator='spline9')
     with pytest.raises(ValueError):
         RevPolicy(model, cfg, norm, tpp_every=0)
+    for scale in (-0.1, 1.5):
+        with pytest.raises(ValueError, match='noise_scale'):
+            RevPolicy(model, cfg, norm, noise_scale=scale)

@@ -29,6 +29,11 @@ def test_each_failure_is_named():
     assert classify_failure(missed) == 'grasp_missed'
     assert abs(grasp_offset(missed) - 0.03) < 1e-9  # tcp 3 cm off the cube when the gripper closed
     assert grasp_offset(_trace(closes_at=None)) is None
+    descending = _trace()
+    descending.tcp[3] = START + [0.0, 0.0, 0.06]   # closed while still 6 cm above the cube ...
+    descending.tcp[5] = START + [0.01, 0.0, 0.015]  # ... the fingers met it two steps later
+    assert abs(grasp_offset(descending) - np.hypot(0.01, 0.015)) < 1e-9
+    assert abs(grasp_offset(descending, window_s=1.0 / 30) - 0.05) < 1e-9  # window ends before step 5
     assert classify_failure(_trace(object_z=(0.02, 0.12), end=START, opening_end=0.0)) == 'dropped'
     assert classify_failure(_trace(object_z=(0.02, 0.12), end=START + [0.2, 0, 0])) == 'placed_outside_target'
     assert classify_failure(_trace(kind='lift', object_z=(0.02, 0.12), end=START)) == 'dropped'

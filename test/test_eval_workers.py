@@ -11,7 +11,8 @@ from rev_core.synthetic import make_demos, tiny_config
 from rev_core.train import train
 from rev_ros.evaluation.harness import run_in_process, wilson_interval
 
-GRID = [('rev', 'via'), ('rev', 'plain'), ('none', 'detour'), ('dp_concat', 'ood_0.2'), ('guided', 'via')]
+GRID = [('rev', 'via'), ('rev', 'plain'), ('none', 'detour'), ('dp_concat', 'ood_0.2'), ('guided', 'via'),
+        ('rev', 'moving')]
 
 
 @pytest.fixture(scope='module')

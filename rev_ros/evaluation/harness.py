@@ -48,6 +48,7 @@ Z95 = 1.959963984540054
 FAILURES = ('grasp_missed', 'dropped', 'placed_outside_target', 'time_out', 'point_missed', 'other')
 LIFTED_M = 0.02   # object raised this much above its start counts as lifted
 CLOSED_BELOW_M = 0.04  # commanded opening below this is 'closed'
+GRASP_WINDOW_S = 1.0  # the grasp offset is the closest tcp approach this long after closing
 
 
 @dataclass
@@ -100,6 +101,7 @@ class EpisodeTrace:
         finished: the policy emitted its last segment within the step limit.
         task_success: the task's own rule.
         point_ok: every referring point reached (True without points).
+        dt: control period of tcp and target_opening, s.
     """
 
     kind: str
@@ -111,15 +113,23 @@ class EpisodeTrace:
     finished: bool
     task_success: bool
     point_ok: bool
+    dt: float = 1.0 / 30.0
 
 
-def grasp_offset(trace: EpisodeTrace) -> float | None:
-    """tcp-object distance (m) at the first closing command, None when it never closes."""
+def grasp_offset(trace: EpisodeTrace, window_s: float = GRASP_WINDOW_S) -> float | None:
+    """tcp-object distance (m) where the fingers came together, None when it never closes.
+
+    The gripper is commanded closed while the arm is still descending (the measured tcp lags
+    the command and the fingers take about 0.8 s to close), so the offset is the tcp's closest
+    approach to the object's start centre within `window_s` after the first closing command. A
+    centred grasp reads about 1.5 cm (the expert grasps 1.5 cm above the cube's centre).
+    """
     closed = np.flatnonzero(np.asarray(trace.target_opening) < CLOSED_BELOW_M)
     if trace.kind == 'push' or not len(closed):
         return None
-    tcp = trace.tcp[min(int(closed[0]), len(trace.tcp) - 1)]
-    return float(np.linalg.norm(tcp - trace.object_start))
+    first = min(int(closed[0]), len(trace.tcp) - 1)
+    last = min(first + int(round(window_s / trace.dt)) + 1, len(trace.tcp))
+    return float(np.linalg.norm(trace.tcp[first:last] - trace.object_start, axis=1).min())
 
 
 def classify_failure(trace: EpisodeTrace) -> str | None:
@@ -241,29 +251,32 @@ class EpisodeRunner:
         method, setting, seed = job[:3]
         rep = int(job[3]) if len(job) > 3 else 0
         spec = self.settings.setting(setting, self.world, seed)
-        if spec.motion is not None:
-            raise NotImplementedError(f'setting {setting}: moving points are not run by the harness yet')
         policy = self.policy(method)
         _reseed(policy, seed if rep == 0 else seed * 1000 + rep)
         controller = PolicyController(policy)
         points = np.asarray(spec.points, dtype=float).reshape(-1, 3)
         controller.set_referring_points(list(points))  # [] clears what a cached policy kept from its last episode
+        if spec.motion is not None:
+            controller = MovingPoints(controller, spec.motion)
         servo = ArmServo(ServoConfig(rate_hz=self.world.sim.physics_hz), self.kin)
         objects = []  # object centre before every chunk (the first one: at the start)
 
         def on_chunk(chunk, obs):
             objects.append(self.world.object_position())
-        result = run_episode(self.world, controller, servo, seed,
-                             referring_point=points[0] if len(points) == 1 else None, on_chunk=on_chunk)
+        static_point = points[0] if len(points) == 1 and spec.motion is None else None
+        result = run_episode(self.world, controller, servo, seed, referring_point=static_point, on_chunk=on_chunk)
         start_obj = objects[0] if objects else self.world.object_position()
-        outcome = self._outcome(method, setting, seed, result, controller, points, start_obj, objects)
+        outcome = self._outcome(method, setting, seed, result, controller, points, start_obj, objects,
+                                spec.motion)
         outcome.rep = rep
         return outcome
 
-    def _outcome(self, method, setting, seed, result, controller, points, start_obj, objects):
+    def _outcome(self, method, setting, seed, result, controller, points, start_obj, objects, motion=None):
         tcp = np.asarray(result.tcp_positions, dtype=float)
         if len(points) == 0:
             dist = None
+        elif motion is not None:
+            dist = moving_distance(tcp, np.asarray(result.times, dtype=float), motion)
         elif len(points) == 1 and result.min_distance_to_point is not None:
             dist = float(result.min_distance_to_point)
         else:
@@ -271,10 +284,49 @@ class EpisodeRunner:
         end_obj = self.world.object_position()
         trace = EpisodeTrace(self.task.kind, tcp, np.asarray(result.target_gripper, dtype=float), start_obj,
                              np.asarray(objects).reshape(-1, 3), end_obj, bool(controller.done),
-                             bool(result.task_success), dist is None or dist <= EPSILON_M)
+                             bool(result.task_success), dist is None or dist <= EPSILON_M, float(self.task.dt))
         return EpisodeOutcome(self.task.name, setting, method, int(seed), bool(result.task_success), dist,
                               tcp.astype(np.float32), float(self.task.dt), classify_failure(trace),
                               grasp_offset(trace), points)
+
+
+class MovingPoints:
+    """A controller whose referring points move: before every chunk the points are set to
+    motion(t) (t = s since the episode's first observation), so a small move re-targets the
+    same slots (RevPolicy.retarget_m) and a bigger one counts as a new point.
+
+    Args:
+        controller: a PolicyController.
+        motion: t_s -> (M, 3) points in base_link, m.
+    """
+
+    def __init__(self, controller, motion):
+        self.controller, self.motion, self._t0 = controller, motion, None
+
+    def __getattr__(self, name):
+        return getattr(self.controller, name)
+
+    def reset(self, obs) -> None:
+        self._t0 = float(obs.time_s)
+        self.controller.reset(obs)
+
+    def next_chunk(self, obs):
+        t0 = float(obs.time_s) if self._t0 is None else self._t0
+        self.controller.set_referring_points(list(self.motion(float(obs.time_s) - t0)))
+        return self.controller.next_chunk(obs)
+
+
+def moving_distance(tcp: np.ndarray, times: np.ndarray, motion) -> float:
+    """Largest over the points of the closest approach min_t |tcp(t) - p_j(t)| (m).
+
+    Args:
+        tcp: (T, 3) tcp positions at the control rate, m.
+        times: (T,) their times, s (the first one is the motion's t = 0).
+        motion: t_s -> (M, 3) point positions.
+    """
+    t = np.asarray(times, dtype=float) - float(times[0])
+    where = np.stack([np.asarray(motion(ti), dtype=float).reshape(-1, 3) for ti in t])  # (T, M, 3)
+    return float(np.linalg.norm(where - np.asarray(tcp)[:, None, :], axis=2).min(axis=0).max())
 
 
 def _reseed(policy, seed: int) -> None:
