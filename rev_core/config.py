@@ -65,6 +65,9 @@ class EncoderConfig:
             object pose; never a bundled product).
         image_size: side of the square model input, px (camera images are resized to it).
         channels: output channels of the conv layers; the last one is the keypoint count.
+        extra_keypoint_layers: indices of earlier conv layers whose maps also give spatial-softmax
+            keypoints (finer grids: layer 0 of a 128 px input is 64 x 64), e.g. [0] for
+            pixel-precise colour blobs; [] = the last layer only.
         proprio_hidden: hidden width of the proprioception MLP.
         feature_dim: width of the observation feature fed to every head.
         num_points: points per cloud M ('points').
@@ -86,6 +89,7 @@ class EncoderConfig:
     type: str = 'rgb'
     image_size: int = 64
     channels: list = field(default_factory=lambda: [8, 16, 32, 32])
+    extra_keypoint_layers: list = field(default_factory=list)
     proprio_hidden: int = 64
     feature_dim: int = 128
     num_points: int = 512
@@ -106,6 +110,9 @@ class EncoderConfig:
         _check(len(self.channels) >= 2 and all(c > 0 for c in self.channels),
                f'channels must list >= 2 positive ints, got {self.channels}')
         self.channels = [int(c) for c in self.channels]
+        self.extra_keypoint_layers = sorted({int(n) for n in self.extra_keypoint_layers})
+        _check(all(0 <= n < len(self.channels) - 1 for n in self.extra_keypoint_layers),
+               f'extra_keypoint_layers must index conv layers before the last, got {self.extra_keypoint_layers}')
         _check(self.feature_dim > 0 and self.proprio_hidden > 0, 'widths must be > 0')
         _check(self.type in ENCODER_TYPES, f'encoder type must be one of {ENCODER_TYPES}, got {self.type!r}')
         _check(self.sampling in ('voxel', 'fps'), f"sampling must be 'voxel' or 'fps', got {self.sampling!r}")
@@ -296,6 +303,8 @@ class TrainConfig:
         _check(self.num_threads >= 1, 'num_threads must be >= 1')
 
 
+LABELS = ('measured', 'commanded')
+SCALARS = ('normalization', 'labels')  # top-level keys that are not sections
 SECTIONS = {
     'trajectory': TrajectoryConfig,
     'encoder': EncoderConfig,
@@ -322,6 +331,11 @@ class RevConfig:
         recipe: data recipe (perturbation, blending, split index).
         train: optimisation.
         normalization: action normalisation, 'minmax' (to [-1, 1]) or 'meanstd'.
+        labels: what the action labels of the demonstrations are: 'measured' (forward
+            kinematics of the recorded joint states, which lag the commands through the servo)
+            or 'commanded' (the tcp targets the demonstrator streamed, /rev/target_pose in the
+            bag). With 'commanded' the policy's proprioception is its own last commanded
+            anchor, as in training (the measured pose lags it by the servo's 2-5 cm).
     """
 
     trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
@@ -333,9 +347,11 @@ class RevConfig:
     recipe: RecipeConfig = field(default_factory=RecipeConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
     normalization: str = 'minmax'
+    labels: str = 'measured'
 
     def __post_init__(self):
         _check(self.normalization in NORMALIZATIONS, f'normalization must be one of {NORMALIZATIONS}')
+        _check(self.labels in LABELS, f'labels must be one of {LABELS}, got {self.labels!r}')
 
     def to_dict(self) -> dict:
         """Plain nested dict (JSON/YAML ready)."""
@@ -345,7 +361,7 @@ class RevConfig:
     def from_dict(cls, data: dict) -> 'RevConfig':
         """Build from a nested dict; unknown keys raise ValueError, missing keys take defaults."""
         data = dict(data or {})
-        unknown = set(data) - set(SECTIONS) - {'normalization'}
+        unknown = set(data) - set(SECTIONS) - set(SCALARS)
         _check(not unknown, f'unknown RevConfig keys: {sorted(unknown)}')
         kwargs = {}
         for name, section_cls in SECTIONS.items():
@@ -354,8 +370,7 @@ class RevConfig:
             bad = set(values) - allowed
             _check(not bad, f'unknown keys in {name}: {sorted(bad)}')
             kwargs[name] = section_cls(**values)
-        if 'normalization' in data:
-            kwargs['normalization'] = data['normalization']
+        kwargs.update({key: data[key] for key in SCALARS if key in data})
         return cls(**kwargs)
 
     @classmethod

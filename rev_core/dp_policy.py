@@ -135,6 +135,8 @@ class DpPolicy:
         """Sample a chunk from `obs` and return its first N2 actions as a Segment."""
         t0 = time.perf_counter()
         current = self._action(obs.tcp_pose, obs.gripper)
+        if self.cfg.labels == 'commanded' and self._steps > 0:
+            current = self._last  # trained on commanded labels: continue from the last command
         if self.done:
             return self._hold(current)
         self.release.observe(obs.tcp_pose)
@@ -158,6 +160,7 @@ class DpPolicy:
         chunk[:, A.GRIPPER] = A.binarize_gripper(chunk[:, A.GRIPPER])
         chunk[0] = current
         seg = chunk[: self.n2]
+        self._last = seg[-1].copy()
         self._steps += 1
         return Segment(A.to_wire_quat_pose(seg[:, A.POSE]), seg[:, A.GRIPPER].copy(), self._steps - 1,
                        self._wire(chunk), None, {'total_ms': (time.perf_counter() - t0) * 1e3})

@@ -63,6 +63,8 @@ class ObservationEncoder(nn.Module):
         cfg: encoder configuration.
     """
 
+    BLOCK = 3  # modules per conv layer in `cnn`: Conv2d, GroupNorm, SiLU
+
     def __init__(self, cfg: EncoderConfig):
         super().__init__()
         layers, c_in = [], 3
@@ -74,9 +76,12 @@ class ObservationEncoder(nn.Module):
             c_in = c
         self.cnn = nn.Sequential(*layers)
         self.keypoints = SpatialSoftmax()
+        # the module index in `cnn` after which each extra keypoint layer's map is read
+        self.taps = {self.BLOCK * n + self.BLOCK - 1 for n in cfg.extra_keypoint_layers}
+        n_keypoints = c_in + sum(cfg.channels[n] for n in cfg.extra_keypoint_layers)
         self.proprio = nn.Sequential(nn.Linear(PROPRIO_DIM, cfg.proprio_hidden), nn.SiLU(),
                                      nn.Linear(cfg.proprio_hidden, cfg.proprio_hidden))
-        self.fuse = nn.Sequential(nn.Linear(2 * c_in + cfg.proprio_hidden, cfg.feature_dim), nn.SiLU(),
+        self.fuse = nn.Sequential(nn.Linear(2 * n_keypoints + cfg.proprio_hidden, cfg.feature_dim), nn.SiLU(),
                                   nn.Linear(cfg.feature_dim, cfg.feature_dim))
 
     def forward(self, image: torch.Tensor, proprio: torch.Tensor) -> torch.Tensor:
@@ -90,8 +95,13 @@ class ObservationEncoder(nn.Module):
             (B, feature_dim) features.
         """
         x = image.float() / 127.5 - 1.0
-        kp = self.keypoints(self.cnn(x))  # (B, 2C)
-        return self.fuse(torch.cat([kp, self.proprio(proprio)], dim=-1))
+        kps = []
+        for n, module in enumerate(self.cnn):
+            x = module(x)
+            if n in self.taps:
+                kps.append(self.keypoints(x))  # finer grid of an earlier layer
+        kps.append(self.keypoints(x))  # (B, 2C) of the last layer
+        return self.fuse(torch.cat(kps + [self.proprio(proprio)], dim=-1))
 
 
 def _proprio_mlp(cfg: EncoderConfig) -> nn.Module:

@@ -269,8 +269,15 @@ class RevPolicy:
             return True
         return self._tpp_pending and bool(self._pending_points())
 
+    def _proprio(self, obs: Observation) -> np.ndarray:
+        """(8,) the pose + gripper the encoder sees: the measured ones, or for a checkpoint trained
+        on commanded labels its own last commanded anchor (what its training proprioception was)."""
+        if self.cfg.labels == 'commanded':
+            return self._history[-1]
+        return self._action(obs.tcp_pose, obs.gripper)
+
     def _encode(self, obs: Observation) -> torch.Tensor:
-        proprio = self._tensor(self.norm.normalize(self._action(obs.tcp_pose, obs.gripper)))[None]
+        proprio = self._tensor(self.norm.normalize(self._proprio(obs)))[None]
         return self.model.encoder(self._encoder_input(obs), proprio)  # (1, F)
 
     def _encoder_input(self, obs: Observation) -> torch.Tensor:

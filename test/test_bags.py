@@ -27,6 +27,18 @@ def test_round_trip_is_exact(tmp_path, storage, compress):
     assert back.metadata == log.metadata
 
 
+def test_commanded_targets_round_trip_and_are_optional(tmp_path):
+    log = synthetic_log(targets=True)
+    back = read_episode(write_episode(tmp_path / 'with', log))
+    np.testing.assert_allclose(back.target_times, log.target_times, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(back.targets, log.targets, atol=1e-12, rtol=0)
+    plain = read_episode(write_episode(tmp_path / 'without', synthetic_log()))
+    assert plain.targets is None and plain.target_times is None
+    log.targets = log.targets[:-1]
+    with pytest.raises(ValueError, match='targets'):
+        write_episode(tmp_path / 'bad', log)
+
+
 def test_bag_is_standard_rosbag2_with_matching_log_times(tmp_path):
     log = synthetic_log(depth=False)
     bag = write_episode(tmp_path / 'ep', log, storage='mcap')

@@ -17,7 +17,7 @@ def _key_tree(d):
 def test_yaml_mirrors_dataclasses_one_to_one():
     data = yaml.safe_load(YAML.read_text())
     expected = {name: {f.name: None for f in dataclasses.fields(cls)} for name, cls in C.SECTIONS.items()}
-    expected['normalization'] = None
+    expected.update({key: None for key in C.SCALARS})
     assert _key_tree(data) == expected
 
 
@@ -38,6 +38,7 @@ def test_dict_round_trip_and_derived_lengths():
     {'diffusion': {'prediction': 'velocity'}},
     {'recipe': {'workspace_min': [0, 0, 1], 'workspace_max': [1, 1, 0.5]}},
     {'train': {'betas': [0.9]}},
+    {'labels': 'planned'},
     {'encoder': {'nonsense': 1}},
     {'unknown_section': {}},
 ])

@@ -92,3 +92,20 @@ def test_bad_arguments(parts):
     for scale in (-0.1, 1.5):
         with pytest.raises(ValueError, match='noise_scale'):
             RevPolicy(model, cfg, norm, noise_scale=scale)
+
+
+def test_commanded_labels_take_the_last_commanded_anchor_as_proprioception(parts):
+    import dataclasses
+
+    from rev_core.policy import Observation
+    model, cfg, norm, demo = parts
+
+    def first_segments(labels, offset):
+        pol = RevPolicy(model, dataclasses.replace(cfg, labels=labels), norm, seed=0)
+        pol.reset(demo.tcp[0], demo.gripper[0])
+        pol.step(_obs(pol, demo))
+        lagging = pol.history[-1][:7].copy()
+        lagging[:3] -= offset  # the measured arm lags the command
+        return pol.step(Observation(demo.images[0], lagging, 0.0)).anchors
+    np.testing.assert_array_equal(first_segments('commanded', 0.0), first_segments('commanded', 0.03))
+    assert not np.array_equal(first_segments('measured', 0.0), first_segments('measured', 0.03))

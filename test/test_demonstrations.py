@@ -105,3 +105,20 @@ def test_from_bags_skips_other_tasks_failed_and_broken(tmp_path, kin):
     _demos, used, _skipped = demonstrations_from_bags(tmp_path, 'lift', include_failed=True, warn=warnings.append,
                                                       kin=kin)
     assert len(used) == 4
+
+
+def test_commanded_labels_are_the_recorded_targets(kin):
+    log = synthetic_log(targets=True, t0=5.0)
+    demo = demonstration_from_episode(log, kin, labels='commanded')
+    np.testing.assert_allclose(demo.times, log.target_times - 5.0)
+    np.testing.assert_allclose(demo.tcp[:, :3], log.targets[:, :3])
+    assert np.all(np.abs(np.sum(demo.tcp[:, 3:] * log.targets[:, 3:], axis=1)) > 1 - 1e-12)
+    # the gripper is the command held at each target stamp (commands lag the stamps by 5 ms)
+    np.testing.assert_array_equal(demo.gripper[:3], 0.0)
+    assert demo.gripper[-1] == 1.0
+    measured = demonstration_from_episode(log, kin)
+    assert not np.allclose(measured.tcp[:, :3], demo.tcp[:, :3])  # FK of the joints is another path
+    with pytest.raises(ValueError, match='target_pose'):
+        demonstration_from_episode(synthetic_log(), kin, labels='commanded')
+    with pytest.raises(ValueError, match='labels'):
+        demonstration_from_episode(log, kin, labels='planned')

@@ -9,6 +9,7 @@ encoder:
   type: rgb            # rgb (CNN on the colour image) | points (DP3-style cloud) | state (diagnostic)
   image_size: 64       # model input side, px
   channels: [8, 16, 32, 32]   # conv widths; last = spatial-softmax keypoints
+  extra_keypoint_layers: []   # earlier conv layers that also give keypoints (finer grids), e.g. [0]
   proprio_hidden: 64
   feature_dim: 128
   num_points: 512      # points: cloud size M
@@ -75,3 +76,4 @@ train:
   checkpoint_every: 1000
   num_threads: 1            # torch threads; 1 beat 2 on the shared 2-core box
 normalization: minmax      # or meanstd
+labels: measured           # action labels: measured (FK of the joint states) or commanded (the bag's /rev/target_pose)

@@ -64,13 +64,21 @@ def binary_gripper(log: EpisodeLog, closed_fraction: float = CLOSED_FRACTION) ->
     return (np.asarray(opening) < threshold).astype(np.float64)
 
 
-def demonstration_from_episode(log: EpisodeLog, kin, closed_fraction: float = CLOSED_FRACTION) -> Demonstration:
+LABELS = ('measured', 'commanded')
+
+
+def demonstration_from_episode(log: EpisodeLog, kin, closed_fraction: float = CLOSED_FRACTION,
+                               labels: str = 'measured') -> Demonstration:
     """One rev_core Demonstration from a recorded episode.
 
     Args:
         log: the episode (at least 2 joint samples and one frame within the joint time span).
         kin: a `PiperKinematics` (anything with fk(q6) -> Pose).
         closed_fraction: gripper closed below this fraction of the 0.08 m full opening.
+        labels: 'measured' (tcp = FK of the joint states) or 'commanded' (tcp = the recorded
+            /rev/target_pose targets, gripper held from the commands at their stamps; the servo
+            makes the measured path lag these by 2-5 cm, so a policy that learns the measured
+            path and commands it lags twice). 'commanded' needs a bag with targets.
 
     Returns:
         Demonstration with times (T,) s from 0, tcp (T, 7), gripper (T,) binary, image_times
@@ -80,9 +88,11 @@ def demonstration_from_episode(log: EpisodeLog, kin, closed_fraction: float = CL
         `rev_core.pointcloud.cloud_from_frame`, the function the policy runs).
 
     Raises:
-        ValueError: too few joint samples, non-increasing times, non-finite joints, or no frame
-            within the span.
+        ValueError: too few joint samples, non-increasing times, non-finite joints, no frame
+            within the span, or 'commanded' labels without recorded targets.
     """
+    if labels not in LABELS:
+        raise ValueError(f'labels must be one of {LABELS}, got {labels!r}')
     jt = np.asarray(log.joint_times, np.float64)
     if len(jt) < 2:
         raise ValueError(f'an episode needs >= 2 joint samples, got {len(jt)}')
@@ -96,11 +106,33 @@ def demonstration_from_episode(log: EpisodeLog, kin, closed_fraction: float = CL
     in_span = (it >= t0) & (it <= t1)
     if not np.any(in_span):
         raise ValueError(f'no camera frame between the first and last joint sample ({t0:.3f}..{t1:.3f} s)')
-    gripper = binary_gripper(log, closed_fraction)[keep]
     depth, k, base_T_camera = _depth_of(log, in_span)
-    return Demonstration(times=jt[keep] - t0, tcp=tcp_poses(kin, np.asarray(log.q)[keep]), gripper=gripper,
+    if labels == 'commanded':
+        times, tcp, gripper = _commanded(log, closed_fraction)
+    else:
+        times, tcp, gripper = jt[keep], tcp_poses(kin, np.asarray(log.q)[keep]), binary_gripper(log, closed_fraction)[keep]
+    return Demonstration(times=times - t0, tcp=tcp, gripper=gripper,
                          image_times=it[in_span] - t0, images=np.asarray(log.rgb)[in_span],
                          depth=depth, camera_k=k, base_T_camera=base_T_camera)
+
+
+def _commanded(log: EpisodeLog, closed_fraction: float) -> tuple:
+    """(times (S,), tcp (S, 7), gripper (S,)) of the recorded targets (repeated stamps dropped)."""
+    if log.targets is None or len(log.targets) < 2:
+        raise ValueError('commanded labels need the /rev/target_pose stream; this bag has no targets '
+                         '(re-record it, or train with labels: measured)')
+    tt = np.asarray(log.target_times, np.float64)
+    keep = np.concatenate([[True], np.diff(tt) > 0])
+    tt, targets = tt[keep], np.asarray(log.targets, np.float64)[keep]
+    if not np.all(np.diff(tt) > 0) or not np.all(np.isfinite(targets)):
+        raise ValueError('target stamps must increase and targets be finite')
+    tcp = targets.copy()
+    tcp[:, 3:] /= np.linalg.norm(tcp[:, 3:], axis=1, keepdims=True)
+    tcp[:, 3:] = continuous_quaternions(tcp[:, 3:])
+    threshold = closed_fraction * robot.GRIPPER_MAX_M
+    opening = held_values(tt, log.cmd_times, log.cmd[:, 6]) if len(log.cmd_times) else \
+        held_values(tt, log.joint_times, log.gripper)
+    return tt, tcp, (np.asarray(opening) < threshold).astype(np.float64)
 
 
 def _depth_of(log: EpisodeLog, in_span: np.ndarray) -> tuple:
@@ -113,12 +145,12 @@ def _depth_of(log: EpisodeLog, in_span: np.ndarray) -> tuple:
             np.asarray(log.camera.base_T_camera, np.float64))
 
 
-def demonstrations_from_episodes(logs, kin=None) -> list:
+def demonstrations_from_episodes(logs, kin=None, labels: str = 'measured') -> list:
     """Demonstrations of several episodes (one PiperKinematics shared when `kin` is None)."""
     if kin is None:
         from rev_ros.arm.kinematics import PiperKinematics
         kin = PiperKinematics()
-    return [demonstration_from_episode(log, kin) for log in logs]
+    return [demonstration_from_episode(log, kin, labels=labels) for log in logs]
 
 
 def _base_task(name: str) -> str:
@@ -136,7 +168,7 @@ def _skip_reason(log: EpisodeLog, task: str | None, include_failed: bool) -> str
 
 
 def demonstrations_from_bags(directory, task: str | None = None, include_failed: bool = False,
-                             warn=print, kin=None, recover: bool = False) -> tuple:
+                             warn=print, kin=None, recover: bool = False, labels: str = 'measured') -> tuple:
     """Load every bag under `directory` and convert the usable ones.
 
     Unreadable bags, episodes of another task, failed episodes (unless include_failed) and
@@ -149,6 +181,7 @@ def demonstrations_from_bags(directory, task: str | None = None, include_failed:
         warn: callable receiving one warning line per skipped bag.
         kin: PiperKinematics to share (built when None).
         recover: passed to `read_episode` (index bags without metadata, salvage unclosed MCAP).
+        labels: 'measured' or 'commanded' (see `demonstration_from_episode`).
 
     Returns:
         (demos: list[Demonstration], used: list[str] bag paths, skipped: dict bag path -> reason).
@@ -163,7 +196,7 @@ def demonstrations_from_bags(directory, task: str | None = None, include_failed:
             log = read_episode(bag, recover=recover)
             reason = _skip_reason(log, task, include_failed)
             if reason is None:
-                demos.append(demonstration_from_episode(log, kin))
+                demos.append(demonstration_from_episode(log, kin, labels=labels))
                 used.append(str(bag))
         except BagError as err:
             reason = err.reason

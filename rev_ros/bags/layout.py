@@ -10,6 +10,7 @@ One rosbag2 directory per episode, written with rosbags (CDR, rosbag2 format ver
 | /camera/depth/image_raw | sensor_msgs/msg/Image | 32FC1 depth in m (optional) |
 | /camera/color/camera_info | sensor_msgs/msg/CameraInfo | intrinsics, one per colour frame |
 | /tf_static | tf2_msgs/msg/TFMessage | base_link -> camera optical frame (offline writer only) |
+| /rev/target_pose | geometry_msgs/msg/PoseStamped | commanded tcp targets in base_link, control rate (optional; the action labels) |
 
 Header stamps are the recorded times; the bag's log times equal them for offline-written
 bags (the recorder logs receive times, as `ros2 bag record` does). Episode facts live in the
@@ -25,11 +26,13 @@ COLOR_IMAGE = '/camera/color/image_raw'
 DEPTH_IMAGE = '/camera/depth/image_raw'
 COLOR_CAMERA_INFO = '/camera/color/camera_info'
 TF_STATIC = '/tf_static'
+TARGET_POSE = '/rev/target_pose'
 
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
 IMAGE_TYPE = 'sensor_msgs/msg/Image'
 CAMERA_INFO_TYPE = 'sensor_msgs/msg/CameraInfo'
 TF_TYPE = 'tf2_msgs/msg/TFMessage'
+POSE_TYPE = 'geometry_msgs/msg/PoseStamped'
 
 # Topic -> message type of every topic the layout knows.
 TOPIC_TYPES = {
@@ -39,6 +42,7 @@ TOPIC_TYPES = {
     DEPTH_IMAGE: IMAGE_TYPE,
     COLOR_CAMERA_INFO: CAMERA_INFO_TYPE,
     TF_STATIC: TF_TYPE,
+    TARGET_POSE: POSE_TYPE,
 }
 REQUIRED_TOPICS = (JOINT_STATES, COLOR_IMAGE)
 

@@ -102,6 +102,21 @@ def tf_static(t: float, parent: str, child: str, matrix: np.ndarray):
     return _cls(layout.TF_TYPE)(transforms=[stamped])
 
 
+def pose_stamped(t: float, pose7, frame_id: str):
+    """geometry_msgs/PoseStamped from x y z qx qy qz qw (m)."""
+    types = typestore().types
+    x, y, z, qx, qy, qz, qw = (float(v) for v in pose7)
+    pose = types['geometry_msgs/msg/Pose'](position=types['geometry_msgs/msg/Point'](x=x, y=y, z=z),
+                                           orientation=types['geometry_msgs/msg/Quaternion'](x=qx, y=qy, z=qz, w=qw))
+    return _cls(layout.POSE_TYPE)(header=header(t, frame_id), pose=pose)
+
+
+def pose7(msg) -> np.ndarray:
+    """(7,) x y z qx qy qz qw of a PoseStamped."""
+    p, o = msg.pose.position, msg.pose.orientation
+    return np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w], np.float64)
+
+
 def serialize(msg) -> bytes:
     """CDR bytes of a typestore message."""
     return bytes(typestore().serialize_cdr(msg, msg.__msgtype__))

@@ -227,6 +227,23 @@ def _command_arrays(bag_dir: Path, msgs: list, skipped: dict) -> tuple:
     return times, np.stack([np.asarray(m.position[:7], np.float64) for m in msgs])
 
 
+def _target_arrays(bag_dir: Path, msgs: list, skipped: dict) -> tuple:
+    """(times (S,), targets (S, 7)) from PoseStamped targets, or (None, None) without any.
+
+    Targets with a non-finite value or a quaternion far from unit length are skipped and counted."""
+    if not msgs:
+        return None, None
+
+    def problem(msg):
+        pose = messages.pose7(msg)
+        if not np.all(np.isfinite(pose)):
+            return 'non-finite target pose'
+        return '' if abs(np.linalg.norm(pose[3:]) - 1.0) < 1e-3 else 'target quaternion is not unit length'
+    msgs = _usable(bag_dir, layout.TARGET_POSE, msgs, problem, skipped)
+    times, msgs = _sorted_by_stamp(msgs)
+    return times, np.stack([messages.pose7(m) for m in msgs])
+
+
 def _decoded(decode, msg):
     """(frame, '') or (None, reason)."""
     try:
@@ -308,6 +325,7 @@ def read_episode(bag_dir, recover: bool = False) -> EpisodeLog:
     streams = _deserialize(bag_dir, present, records, skipped)
     jt, q, qd, grip = _joint_arrays(bag_dir, streams[layout.JOINT_STATES], skipped)
     ct, cmd = _command_arrays(bag_dir, streams[layout.JOINT_CTRL_SINGLE], skipped)
+    tt, targets = _target_arrays(bag_dir, streams[layout.TARGET_POSE], skipped)
     it, rgb = _image_stack(bag_dir, layout.COLOR_IMAGE, streams[layout.COLOR_IMAGE], messages.decode_color,
                            skipped)
     depth = None
@@ -326,7 +344,8 @@ def read_episode(bag_dir, recover: bool = False) -> EpisodeLog:
         metadata = {**metadata, KEY_SKIPPED: dict(skipped)} if isinstance(metadata, dict) else metadata
         _log.warning('bag %s: skipped malformed messages %s', bag_dir, skipped)
     return EpisodeLog(joint_times=jt, q=q, qd=qd, gripper=grip, cmd_times=ct, cmd=cmd,
-                      image_times=it, rgb=rgb, depth=depth, camera=camera, metadata=metadata)
+                      image_times=it, rgb=rgb, depth=depth, camera=camera, metadata=metadata,
+                      target_times=tt, targets=targets)
 
 
 def load_episodes(directory, skip_bad: bool = True, recover: bool = False) -> tuple:

@@ -41,6 +41,8 @@ def _topics(log: EpisodeLog) -> dict:
     if log.camera is not None:
         topics[layout.COLOR_CAMERA_INFO] = layout.CAMERA_INFO_TYPE
         topics[layout.TF_STATIC] = layout.TF_TYPE
+    if log.targets is not None and len(log.targets):
+        topics[layout.TARGET_POSE] = layout.POSE_TYPE
     return topics
 
 
@@ -50,6 +52,9 @@ def _joint_messages(log: EpisodeLog):
         yield t, layout.JOINT_STATES, msg
     for t, cmd in zip(log.cmd_times, log.cmd):
         yield t, layout.JOINT_CTRL_SINGLE, messages.joint_state(t, (), cmd)
+    if log.targets is not None:
+        for t, pose in zip(log.target_times, log.targets):
+            yield t, layout.TARGET_POSE, messages.pose_stamped(t, pose, robot.BASE_FRAME)
 
 
 def _camera_messages(log: EpisodeLog):
@@ -78,6 +83,9 @@ def check_log(log: EpisodeLog) -> None:
         raise ValueError(f'EpisodeLog.rgb must be ({k}, H, W, 3) uint8, got {log.rgb.shape} {log.rgb.dtype}')
     if log.depth is not None and tuple(log.depth.shape) != tuple(log.rgb.shape[:3]):
         raise ValueError(f'EpisodeLog.depth shape {log.depth.shape} != rgb {log.rgb.shape[:3]}')
+    if (log.targets is None) != (log.target_times is None) or (
+            log.targets is not None and tuple(np.shape(log.targets)) != (len(log.target_times), 7)):
+        raise ValueError('EpisodeLog.targets must be (S, 7) with S = len(target_times), or both None')
 
 
 def write_episode(bag_dir, log: EpisodeLog, storage: str = 'mcap', compress: bool = False):

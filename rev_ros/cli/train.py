@@ -147,14 +147,15 @@ def run(args) -> int:
         task = load_task(args.task)
         cfg = build_config(args, task)
         demos, used, skipped = demonstrations_from_bags(args.bags, args.task, args.include_failed,
-                                                        recover=args.recover)
+                                                        recover=args.recover, labels=cfg.labels)
     except (FileNotFoundError, ValueError) as err:
         print(f'rev train: {err}')
         return 2
     if not demos:
         print(f'rev train: no usable demonstrations under {args.bags}')
         return 2
-    print(f'training {args.task} on {len(demos)} demonstration(s), {cfg.train.steps} steps, seed {cfg.train.seed}')
+    print(f'training {args.task} on {len(demos)} demonstration(s) ({cfg.labels} action labels), '
+          f'{cfg.train.steps} steps, seed {cfg.train.seed}')
     t0 = time.perf_counter()
     evaluate = held_out_evaluator(args.task, args.eval_episodes) if args.eval_every > 0 else None
     summary = train(demos, cfg, out, resume=args.resume, progress=True, method=args.method,

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_srvs.srv import SetBool, Trigger
@@ -34,6 +35,7 @@ STREAMS = (
     (topics.COLOR_IMAGE, layout.COLOR_IMAGE, Image, qos.SENSOR_DATA),
     (topics.DEPTH_IMAGE, layout.DEPTH_IMAGE, Image, qos.SENSOR_DATA),
     (topics.COLOR_CAMERA_INFO, layout.COLOR_CAMERA_INFO, CameraInfo, qos.SENSOR_DATA),
+    (topics.TARGET_POSE, layout.TARGET_POSE, PoseStamped, qos.COMMANDS),  # the action labels
 )
 
 

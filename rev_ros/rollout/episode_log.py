@@ -43,6 +43,9 @@ class EpisodeLog:
         depth: (K, H, W) float32 depth in m, or None when not recorded.
         camera: the camera model, or None.
         metadata: free-form episode facts (task, seed, success, referring_point...).
+        target_times: (S,) s, stamps of the commanded tcp targets, or None when not recorded.
+        targets: (S, 7) commanded tcp targets x y z qx qy qz qw in base_link (what the
+            controller streamed on target_pose: the action a demonstration teaches), or None.
     """
 
     joint_times: np.ndarray
@@ -56,6 +59,8 @@ class EpisodeLog:
     depth: np.ndarray | None = None
     camera: CameraModel | None = None
     metadata: dict = field(default_factory=dict)
+    target_times: np.ndarray | None = None
+    targets: np.ndarray | None = None
 
     @property
     def duration(self) -> float:

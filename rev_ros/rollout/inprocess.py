@@ -121,6 +121,12 @@ class _Recorder:
         self.world, self.joint_every, self.camera_every = world, joint_every, camera_every
         self.jt, self.q, self.qd, self.g, self.ct, self.cmd = [], [], [], [], [], []
         self.it, self.rgb, self.depth = [], [], []
+        self.tt, self.targets = [], []
+
+    def target(self, pose7) -> None:
+        """Record a commanded tcp target at the current time (the action of a demonstration)."""
+        self.tt.append(self.world.time_s)
+        self.targets.append(np.array(pose7, dtype=float))
 
     def sample(self, cmd7, frame=None) -> None:
         """Record at the current physics step when its rate divides it."""
@@ -146,7 +152,7 @@ class _Recorder:
             gripper=np.array(self.g), cmd_times=np.array(self.ct), cmd=np.array(self.cmd).reshape(-1, 7),
             image_times=np.array(self.it), rgb=np.array(self.rgb, dtype=np.uint8).reshape(-1, h, w, 3),
             depth=np.array(self.depth, dtype=np.float32).reshape(-1, h, w), camera=camera_model(self.world),
-            metadata=metadata)
+            metadata=metadata, target_times=np.array(self.tt), targets=np.array(self.targets).reshape(-1, 7))
 
 
 def observe(world, with_image: bool = True) -> SimObservation:
@@ -224,6 +230,8 @@ def _hold_target(world, servo, pose7, opening, substeps, rec, track) -> None:
     """Issue one target and run the physics steps of one control period."""
     pose7 = np.asarray(pose7, dtype=float)
     servo.set_target(pose7[:3], pose7[3:], world.time_s)
+    if rec:
+        rec.target(pose7)
     for _ in range(substeps):
         cmd = servo.update(world.time_s)
         track.status(cmd.status)
