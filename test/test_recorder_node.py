@@ -8,6 +8,7 @@ import time
 import numpy as np
 import pytest
 import rclpy
+from geometry_msgs.msg import PoseStamped
 import yaml
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -52,12 +53,13 @@ class Publisher:
         self.images = self.node.create_publisher(Image, f'{ns}/{topics.COLOR_IMAGE}', qos.SENSOR_DATA)
         self.infos = self.node.create_publisher(CameraInfo, f'{ns}/{topics.COLOR_CAMERA_INFO}', qos.SENSOR_DATA)
         self.cmds = self.node.create_publisher(JointState, f'{ns}/{topics.JOINT_CTRL_SINGLE}', qos.COMMANDS)
+        self.targets = self.node.create_publisher(PoseStamped, f'{ns}/{topics.TARGET_POSE}', qos.COMMANDS)
         self.ns = ns
         self.stamps = []
 
     def wait_matched(self, proc, timeout=30.0):
         deadline = time.monotonic() + timeout
-        pubs = (self.joints, self.images, self.infos, self.cmds)
+        pubs = (self.joints, self.images, self.infos, self.cmds, self.targets)
         while min(p.get_subscription_count() for p in pubs) < 1:
             assert proc.poll() is None, proc.stdout.read().decode(errors='replace')
             assert time.monotonic() < deadline, 'recorder never subscribed'
@@ -74,6 +76,11 @@ class Publisher:
             self.images.publish(numpy_to_image(frame(i), 'rgb8', topics.CAMERA_OPTICAL_FRAME, stamp=t))
             self.infos.publish(intrinsics_to_camera_info(K, SIZE, SIZE, topics.CAMERA_OPTICAL_FRAME, stamp=t))
             self.cmds.publish(build_joint_state(NAMES, np.append(q[:6], 0.08 * (i % 2)), stamp=t))
+            target = PoseStamped()
+            target.header.stamp.sec, target.header.stamp.nanosec = int(t), int(round((t % 1) * 1e9))
+            target.header.frame_id = 'base_link'
+            target.pose.position.x, target.pose.orientation.w = 0.3 + 0.001 * i, 1.0
+            self.targets.publish(target)
             self.stamps.append(t)
             time.sleep(1.0 / RATE_HZ)
 
@@ -93,7 +100,7 @@ class Publisher:
 def start_recorder(tmp_path, ns: str, auto_start: bool, storage: str = 'sqlite3'):
     remaps = []
     for topic in (topics.JOINT_STATES, topics.JOINT_CTRL_SINGLE, topics.COLOR_IMAGE,
-                  topics.DEPTH_IMAGE, topics.COLOR_CAMERA_INFO):
+                  topics.DEPTH_IMAGE, topics.COLOR_CAMERA_INFO, topics.TARGET_POSE):
         remaps += ['-r', f'{topic}:={ns}{"" if topic.startswith("/") else "/"}{topic}']
     name = f'recorder_{os.getpid()}'
     params = yaml.safe_load(config_path('nodes', 'recorder.yaml').read_text())
@@ -193,3 +200,7 @@ def test_services_start_and_stop_episodes(rig):
     assert len(logs) == 2
     assert logs[0].joint_times[-1] < logs[1].joint_times[0]
     assert all(log.metadata['stop_reason'] == 'service' for log in logs)
+    for log in logs:  # the commanded targets (the action labels) are recorded too
+        assert log.targets is not None and len(log.targets) >= 5
+        steps = np.diff(log.targets[:, 0]) / 0.001  # in publishing order, on the published grid
+        assert np.all(steps > 0.5) and np.allclose(steps, np.round(steps), atol=1e-6)
