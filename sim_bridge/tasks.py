@@ -15,6 +15,9 @@ KINDS = ('pick_place', 'lift', 'push')
 VIA_SUFFIX = '-via'
 
 
+GRASP_YAWS = ('object', 'tangential')
+
+
 @dataclass
 class TaskConfig:
     """One manipulation task (mirrored 1:1 by config/tasks/<name>.yaml).
@@ -43,6 +46,11 @@ class TaskConfig:
         via_min_height_m: lowest allowed via point, m above the table.
         via_max_reach_m: via points are clipped inside this distance from the shoulder, m.
         via_success_radius_m: the tcp must pass within this distance of the point, m.
+        grasp_yaw: how the scripted expert turns the fingers to the object: 'object' (along the
+            object's face normal nearest the tangential direction, so the grasp follows the
+            object's yaw) or 'tangential' (tangential whatever the yaw; a 4 cm cube's 5.7 cm
+            diagonal fits the 8 cm opening and closing squares it up, so a policy need not
+            see the yaw of a 6 px cube).
     """
 
     name: str
@@ -68,8 +76,11 @@ class TaskConfig:
     via_min_height_m: float = 0.05
     via_max_reach_m: float = 0.5
     via_success_radius_m: float = 0.05
+    grasp_yaw: str = 'object'
 
     def __post_init__(self):
+        if self.grasp_yaw not in GRASP_YAWS:
+            raise ValueError(f'grasp_yaw must be one of {GRASP_YAWS}, got {self.grasp_yaw!r}')
         if self.kind not in KINDS:
             raise ValueError(f'unknown task kind {self.kind!r}; expected one of {KINDS}')
         if self.N1 < 2 or self.N2 < 2:

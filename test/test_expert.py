@@ -66,3 +66,29 @@ def test_expert_succeeds_through_the_servo(name, servo):
     for r in results:
         assert r.success and r.task_success and r.steps == world.task.N
         assert r.min_distance_to_point is None
+
+
+@pytest.mark.parametrize('grasp_yaw, follows_yaw', [('object', True), ('tangential', False)])
+def test_grasp_yaw_setting(grasp_yaw, follows_yaw):
+    import dataclasses
+    task = dataclasses.replace(load_task('lift'), grasp_yaw=grasp_yaw)
+    world = SimWorld(task)
+    world.reset(4)
+    state = world.scene_state()
+    world.close()
+    expert = ScriptedExpert(task)
+
+    def grasp_quat(yaw_deg):
+        half = np.deg2rad(yaw_deg) / 2
+        obj = np.array([0.25, 0.05, 0.02, 0.0, 0.0, np.sin(half), np.cos(half)])
+        plan = expert.plan(dataclasses.replace(state, object_pose7=obj))
+        return next(p for p, g in plan if g == 0.0)[3:]  # the pose where the gripper closes
+    a, b = grasp_quat(-20.0), grasp_quat(25.0)
+    same = abs(abs(np.dot(a, b)) - 1.0) < 1e-9
+    assert same != follows_yaw
+
+
+def test_unknown_grasp_yaw_is_refused():
+    import dataclasses
+    with pytest.raises(ValueError, match='grasp_yaw'):
+        dataclasses.replace(load_task('lift'), grasp_yaw='diagonal')
