@@ -41,10 +41,10 @@ def test_record_then_train_then_resume(tmp_path):
     (bags / 'zz_broken' / 'metadata.yaml').write_text('not: [a bag')
     (tmp_path / 'tiny.yaml').write_text(TINY)
     out = rev('train', '--task', 'lift', '--bags', str(bags), '--out', str(ckpt), '--config',
-              str(tmp_path / 'tiny.yaml'), '--steps', '3', '--seed', '5')
+              str(tmp_path / 'tiny.yaml'), '--steps', '3', '--seed', '5', '--threads', '2')
     assert 'skipping bag' in out and 'zz_broken' in out
     model, cfg, normalizer = ck.load_model(ckpt)
-    assert (cfg.trajectory.n1, cfg.trajectory.n2, cfg.train.seed) == (16, 9, 5)
+    assert (cfg.trajectory.n1, cfg.trajectory.n2, cfg.train.seed, cfg.train.num_threads) == (16, 9, 5, 2)
     info = json.loads((ckpt / 'train_info.json').read_text())['runs'][0]
     assert info['num_demos'] == len(episodes) and info['summary']['steps'] == 3
     assert any('zz_broken' in bag for bag in info['skipped'])

@@ -27,6 +27,8 @@ def add_parser(sub):
     p.add_argument('--steps', type=int, default=None, help='optimiser steps (overrides the YAML)')
     p.add_argument('--resume', action='store_true', help='continue the run in --out')
     p.add_argument('--seed', type=int, default=None, help='training seed (overrides the YAML)')
+    p.add_argument('--threads', type=int, default=None,
+                   help='torch threads (overrides train.num_threads; 2 when the run has the machine alone)')
     p.add_argument('--include-failed', action='store_true', help='also train on failed episodes')
     p.add_argument('--method', default='rev', choices=('rev', 'dp_concat'),
                    help='rev (default) or the dp_concat baseline (same bags, encoder and data recipe)')
@@ -54,7 +56,8 @@ def build_config(args, task):
     cfg.trajectory = TrajectoryConfig(n1=task.N1, n2=task.N2, dt=task.dt)
     if cfg.trajectory.n != task.N:
         raise ValueError(f'task {task.name}: N={task.N} but (N1-1)*(N2-1)+1 = {cfg.trajectory.n}')
-    changes = {k: v for k, v in (('steps', args.steps), ('seed', args.seed)) if v is not None}
+    changes = {k: v for k, v in (('steps', args.steps), ('seed', args.seed),
+                                 ('num_threads', getattr(args, 'threads', None))) if v is not None}
     cfg.train = dataclasses.replace(cfg.train, **changes)
     return cfg
 
