@@ -4,7 +4,7 @@
 encoder:
   image_size: 128
 train:
-  steps: 8000
+  steps: 5000
 # Action labels are the commanded tcp targets recorded in the bags (/rev/target_pose), not the
 # measured path: the servo makes the measured tcp lag the targets by 2-5 cm, and a policy that
 # learned the measured path and streamed it as targets lagged twice (its gripper closed 4 cm
