@@ -105,7 +105,7 @@ class ScriptedExpert:
     def _grasp(self, s):
         c, obj = self.cfg, np.asarray(s.object_pose7)
         yaw = _yaw(obj[3:])
-        if getattr(self.task, 'grasp_yaw', 'object') == 'tangential':
+        if self.task.grasp_yaw == 'tangential':
             yaw = np.arctan2(obj[1], obj[0]) + np.pi / 2  # the object's own yaw is not looked at
         axis = _finger_axis([yaw + k * np.pi / 2 for k in range(4)], obj[:3])
         R = tool_rotation(axis, np.deg2rad(c.tilt_deg))

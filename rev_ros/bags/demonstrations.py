@@ -7,6 +7,7 @@ falling back to the measured opening when the episode holds no commands.
 """
 import numpy as np
 
+from rev_core.config import LABELS
 from rev_core.dataset import Demonstration
 from rev_ros.arm import robot
 from rev_ros.rollout.episode_log import EpisodeLog
@@ -54,17 +55,15 @@ def held_values(sample_times: np.ndarray, value_times: np.ndarray, values: np.nd
     return np.asarray(values)[np.clip(idx, 0, len(values) - 1)]
 
 
-def binary_gripper(log: EpisodeLog, closed_fraction: float = CLOSED_FRACTION) -> np.ndarray:
-    """(T,) 1.0 where the gripper is commanded closed at each joint sample, else 0.0."""
+def binary_gripper(log: EpisodeLog, closed_fraction: float = CLOSED_FRACTION, at=None) -> np.ndarray:
+    """1.0 where the gripper is commanded closed, else 0.0, at each joint sample (T,) or at the
+    times `at` (S,) s: the latest command held, else the measured opening held."""
     threshold = closed_fraction * robot.GRIPPER_MAX_M
     if len(log.cmd_times):
-        opening = held_values(log.joint_times, log.cmd_times, log.cmd[:, 6])
+        opening = held_values(log.joint_times if at is None else at, log.cmd_times, log.cmd[:, 6])
     else:
-        opening = log.gripper
+        opening = log.gripper if at is None else held_values(at, log.joint_times, log.gripper)
     return (np.asarray(opening) < threshold).astype(np.float64)
-
-
-LABELS = ('measured', 'commanded')
 
 
 def demonstration_from_episode(log: EpisodeLog, kin, closed_fraction: float = CLOSED_FRACTION,
@@ -129,10 +128,7 @@ def _commanded(log: EpisodeLog, closed_fraction: float) -> tuple:
     tcp = targets.copy()
     tcp[:, 3:] /= np.linalg.norm(tcp[:, 3:], axis=1, keepdims=True)
     tcp[:, 3:] = continuous_quaternions(tcp[:, 3:])
-    threshold = closed_fraction * robot.GRIPPER_MAX_M
-    opening = held_values(tt, log.cmd_times, log.cmd[:, 6]) if len(log.cmd_times) else \
-        held_values(tt, log.joint_times, log.gripper)
-    return tt, tcp, (np.asarray(opening) < threshold).astype(np.float64)
+    return tt, tcp, binary_gripper(log, closed_fraction, at=tt)
 
 
 def _depth_of(log: EpisodeLog, in_span: np.ndarray) -> tuple:

@@ -275,12 +275,10 @@ class EpisodeRunner:
         tcp = np.asarray(result.tcp_positions, dtype=float)
         if len(points) == 0:
             dist = None
-        elif motion is not None:
-            dist = moving_distance(tcp, np.asarray(result.times, dtype=float), motion)
-        elif len(points) == 1 and result.min_distance_to_point is not None:
-            dist = float(result.min_distance_to_point)
-        else:
-            dist = float(max(np.min(np.linalg.norm(tcp - p, axis=1)) for p in points))
+        elif motion is None and len(points) == 1 and result.min_distance_to_point is not None:
+            dist = float(result.min_distance_to_point)  # tracked at every physics step
+        else:  # several points, or moving ones: at the control rate
+            dist = moving_distance(tcp, np.asarray(result.times, dtype=float), motion or (lambda t: points))
         end_obj = self.world.object_position()
         trace = EpisodeTrace(self.task.kind, tcp, np.asarray(result.target_gripper, dtype=float), start_obj,
                              np.asarray(objects).reshape(-1, 3), end_obj, bool(controller.done),
