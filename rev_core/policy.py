@@ -65,12 +65,15 @@ class Observation:
         depth: the depth image with its intrinsics and base_T_camera (a
             `rev_core.pointcloud.DepthFrame`), aligned with `image`; required by
             `encoder.type: points` checkpoints, ignored by 'rgb' ones.
+        state: (state_dim,) privileged simulator state (object pose, goal), required by the
+            DIAGNOSTIC `encoder.type: state` checkpoints only (simulation, never a live robot).
     """
 
     image: np.ndarray
     tcp_pose: np.ndarray
     gripper: float
     depth: DepthFrame | None = None
+    state: np.ndarray | None = None
 
 
 @dataclass
@@ -281,14 +284,18 @@ class RevPolicy:
         return self.model.encoder(self._encoder_input(obs), proprio)  # (1, F)
 
     def _encoder_input(self, obs: Observation) -> torch.Tensor:
-        """(1, 3, S, S) uint8 image or (1, M, 3|6) cloud, as the checkpoint's encoder.type needs."""
+        """(1, 3, S, S) uint8 image, (1, M, 3|6) cloud or (1, state_dim) state, as the
+        checkpoint's encoder.type needs."""
         enc = self.cfg.encoder
         if enc.type == 'points':
             if obs.depth is None:
                 raise ValueError('this checkpoint observes point clouds: the Observation needs depth')
             return self._tensor(cloud_from_frame(obs.depth, CloudSettings.from_encoder(enc), obs.image))[None]
-        if enc.type != 'rgb':
-            raise ValueError(f'RevPolicy cannot run encoder.type {enc.type!r} (training diagnostic only)')
+        if enc.type == 'state':
+            if obs.state is None or np.shape(obs.state) != (enc.state_dim,):
+                raise ValueError(f'this DIAGNOSTIC checkpoint observes the simulator state: the Observation '
+                                 f'needs state ({enc.state_dim},); it runs in simulation only')
+            return self._tensor(obs.state)[None]
         return resize_images(np.asarray(obs.image)[None], enc.image_size).to(self.device)
 
     def _tensor(self, x) -> torch.Tensor:

@@ -210,6 +210,13 @@ class SimWorld:
         g = self.layout.goal_position
         return None if g is None else g.copy()
 
+    def privileged_state(self) -> np.ndarray:
+        """(10,) the simulator's ground truth that the DIAGNOSTIC state encoder observes: the cube
+        pose in base_link (x y z qx qy qz qw, m) and the goal centre (x y z, m; zeros for lift).
+        The layout is `rev_core.config.EncoderConfig.state_dim`'s default."""
+        goal = self.goal_position()
+        return np.concatenate([self.object_pose(), np.zeros(3) if goal is None else goal])
+
     def scene_state(self) -> SceneState:
         """Ground truth for scripted experts."""
         st = self.state()

@@ -40,7 +40,8 @@ def test_recorded_episode_holds_every_stream(lift_world, servo):
     assert log.camera.k.shape == (3, 3) and log.camera.base_T_camera.shape == (4, 4)
     assert log.metadata['task'] == 'lift' and log.metadata['seed'] == 3
     assert log.metadata['success'] == r.success
-    assert log.gripper.min() < 0.045  # closed on the cube
+    # closed on the cube: across its 4 cm faces up to its 5.7 cm diagonal (tangential grasp_yaw)
+    assert log.gripper.min() < 0.06
     assert not np.array_equal(log.rgb[0], log.rgb[-1])  # the arm moved in the images
 
 

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from rev_ros.arm import robot
-from rev_ros.arm.motion import JointTrajectoryGenerator, MotionLimits, load_motion_limits
+from rev_ros.arm.motion import (JointTrajectoryGenerator, MotionLimits, braking_travel_bound,
+                                 load_motion_limits)
 
 DT = 1.0 / 200.0
 
@@ -67,3 +68,52 @@ def test_feedforward_velocity_goal_then_brakes():
     qs = [gen.update()[0] for _ in range(400)]
     assert gen.at_rest
     _assert_within(limits, np.array(qs), gen.lower, gen.upper)
+
+
+def test_braking_travel_bound_covers_ruckig_braking():
+    """The closed-form bound that skips the exact check is never below Ruckig's real braking travel."""
+    from ruckig import ControlInterface, InputParameter, Result, Ruckig, Synchronization, Trajectory
+    limits = load_motion_limits()
+    vmax, amax = np.asarray(limits.max_velocity), np.asarray(limits.max_acceleration)
+    rng = np.random.default_rng(3)
+    otg, traj = Ruckig(6), Trajectory(6)
+    for _ in range(300):
+        qd = rng.uniform(-1.0, 1.0, 6) * vmax * rng.choice([0.0, 0.01, 1.0])
+        qdd = rng.uniform(-1.0, 1.0, 6) * amax * rng.choice([0.0, 0.1, 1.0])
+        inp = InputParameter(6)
+        inp.max_velocity, inp.max_acceleration = list(vmax), list(amax)
+        inp.max_jerk = list(limits.max_jerk)
+        inp.control_interface, inp.synchronization = ControlInterface.Velocity, Synchronization.No
+        inp.current_position, inp.current_velocity = [0.0] * 6, list(qd)
+        inp.current_acceleration = list(qdd)
+        inp.target_velocity, inp.target_acceleration = [0.0] * 6, [0.0] * 6
+        assert otg.calculate(inp, traj) in (Result.Working, Result.Finished)
+        travel = np.max([np.abs(traj.at_time(float(t))[0])
+                         for t in np.linspace(0.0, traj.duration, 200)], axis=0)
+        bound = braking_travel_bound(qd, qdd, limits.max_acceleration, limits.max_jerk)
+        assert np.all(travel <= bound + 1e-9), (qd, qdd, travel, bound)
+
+
+def test_fast_braking_check_agrees_with_the_exact_one():
+    """Far from the limits the shortcut answers; wherever it says 'safe', the sampled check agrees."""
+    limits = load_motion_limits()
+    gen = JointTrajectoryGenerator(limits, robot.ARM_LOWER, robot.ARM_UPPER, DT)
+    rng = np.random.default_rng(4)
+    shortcut = 0
+    for _ in range(300):
+        q = rng.uniform(gen.lower, gen.upper)
+        qd = rng.uniform(-1.0, 1.0, 6) * np.asarray(limits.max_velocity)
+        qdd = rng.uniform(-1.0, 1.0, 6) * np.asarray(limits.max_acceleration)
+        reach = braking_travel_bound(qd, qdd, limits.max_acceleration, limits.max_jerk)
+        fast = bool(np.all(q - reach > gen.lower) and np.all(q + reach < gen.upper))
+        shortcut += fast
+        if fast:  # the exact check must agree; run it without the shortcut
+            gen._write_current(gen._brake_inp, q, qd, qdd)
+            gen._brake_inp.target_velocity = gen._zero
+            gen._brake_inp.target_acceleration = gen._zero
+            gen._brake_otg.calculate(gen._brake_inp, gen._brake_traj)
+            ps = [gen._brake_traj.at_time(float(t))[0]
+                  for t in np.linspace(0.0, gen._brake_traj.duration, 50)]
+            assert np.all(np.asarray(ps) >= gen.lower) and np.all(np.asarray(ps) <= gen.upper)
+        assert gen._can_brake_within_limits(q, qd, qdd) or not fast
+    assert shortcut > 30  # the shortcut is taken in the common case

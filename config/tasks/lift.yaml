@@ -22,3 +22,4 @@ via_lift_m: 0.08
 via_min_height_m: 0.05
 via_max_reach_m: 0.5
 via_success_radius_m: 0.05
+grasp_yaw: tangential   # the expert grasps tangentially whatever the cube yaw (see sim_bridge/tasks.py)

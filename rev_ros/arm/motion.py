@@ -81,6 +81,31 @@ def load_motion_limits(path=None) -> MotionLimits:
         return MotionLimits(**yaml.safe_load(f))
 
 
+def braking_travel_bound(qd, qdd, max_acceleration, max_jerk) -> np.ndarray:
+    """Upper bound on how far each joint travels (either way) while braking to standstill.
+
+    The worst case first ramps the acceleration |qdd| down to 0 at the jerk limit (time
+    |qdd|/j, gaining at most qdd^2/(2j) of speed), then brakes from the speed reached with a
+    jerk-limited profile, which is the acceleration-limited one (v^2/(2a)) delayed by at most a/j.
+    The same ramp bounds any travel against the velocity's sign. Used to skip the exact braking
+    check far from the joint limits; it may overestimate, never underestimate.
+
+    Args:
+        qd: (dof,) rad/s.
+        qdd: (dof,) rad/s^2.
+        max_acceleration: (dof,) rad/s^2, > 0.
+        max_jerk: (dof,) rad/s^3, > 0.
+
+    Returns:
+        (dof,) rad, >= 0.
+    """
+    v, a0 = np.abs(np.asarray(qd, float)), np.abs(np.asarray(qdd, float))
+    a, j = np.asarray(max_acceleration, float), np.asarray(max_jerk, float)
+    ramp_t = a0 / j
+    v1 = v + a0 * a0 / (2.0 * j)
+    return v1 * ramp_t + v1 * v1 / (2.0 * a) + v1 * a / j + a0 * ramp_t * ramp_t
+
+
 class JointTrajectoryGenerator:
     """Online jerk-limited trajectory generator for `dof` joints, one `update()` per cycle.
 
@@ -106,6 +131,8 @@ class JointTrajectoryGenerator:
         self._brake_otg = Ruckig(self.dof)
         self._brake_traj = Trajectory(self.dof)
         self._zero = [0.0] * self.dof
+        self._acc = np.asarray(limits.max_acceleration)
+        self._jerk = np.asarray(limits.max_jerk)
         self.q = np.zeros(self.dof)
         self.qd = np.zeros(self.dof)
         self.qdd = np.zeros(self.dof)
@@ -197,7 +224,14 @@ class JointTrajectoryGenerator:
         return self.q.copy(), self.qd.copy(), self.qdd.copy()
 
     def _can_brake_within_limits(self, q, qd, qdd) -> bool:
-        """True when braking from (q, qd, qdd) to standstill stays inside the joint limits."""
+        """True when braking from (q, qd, qdd) to standstill stays inside the joint limits.
+
+        A closed-form bound on the braking travel settles the common case (far from every limit);
+        only near a limit is the braking trajectory computed with Ruckig and sampled.
+        """
+        reach = braking_travel_bound(qd, qdd, self._acc, self._jerk)
+        if np.all(q - reach > self.lower) and np.all(q + reach < self.upper):
+            return True
         self._write_current(self._brake_inp, q, qd, qdd)
         self._brake_inp.target_velocity = self._zero
         self._brake_inp.target_acceleration = self._zero

@@ -84,7 +84,8 @@ def demonstration_from_episode(log: EpisodeLog, kin, closed_fraction: float = CL
         (K,) s on the same base and images (K, H, W, 3) uint8 (frames outside the joint span dropped),
         plus depth (K, H, W) m, camera_k and base_T_camera when the bag holds the depth stream,
         the camera info and /tf_static (the points encoder builds its clouds from them with
-        `rev_core.pointcloud.cloud_from_frame`, the function the policy runs).
+        `rev_core.pointcloud.cloud_from_frame`, the function the policy runs), and states (K, 10)
+        when it holds the simulator's object poses (`privileged_states`).
 
     Raises:
         ValueError: too few joint samples, non-increasing times, non-finite joints, no frame
@@ -112,7 +113,26 @@ def demonstration_from_episode(log: EpisodeLog, kin, closed_fraction: float = CL
         times, tcp, gripper = jt[keep], tcp_poses(kin, np.asarray(log.q)[keep]), binary_gripper(log, closed_fraction)[keep]
     return Demonstration(times=times - t0, tcp=tcp, gripper=gripper,
                          image_times=it[in_span] - t0, images=np.asarray(log.rgb)[in_span],
-                         depth=depth, camera_k=k, base_T_camera=base_T_camera)
+                         depth=depth, camera_k=k, base_T_camera=base_T_camera,
+                         states=privileged_states(log, it[in_span]))
+
+
+def privileged_states(log: EpisodeLog, times: np.ndarray) -> np.ndarray | None:
+    """(K, 10) the DIAGNOSTIC state at each time: the latest recorded object pose (7) and the
+    goal centre from metadata['goal_position'] (3, zeros without a goal); None when the bag holds
+    no /sim/object_pose (only simulated demonstrations do).
+
+    Args:
+        log: the episode.
+        times: (K,) s on the log's own time base (the frame stamps).
+    """
+    if log.object_poses is None or not len(log.object_poses):
+        return None
+    idx = np.searchsorted(np.asarray(log.object_times), np.asarray(times), side='right') - 1
+    poses = np.asarray(log.object_poses, np.float64)[np.clip(idx, 0, len(log.object_poses) - 1)]
+    goal = (log.metadata or {}).get('goal_position') if isinstance(log.metadata, dict) else None
+    goal = np.zeros(3) if goal is None else np.asarray(goal, np.float64)
+    return np.concatenate([poses, np.broadcast_to(goal, (len(poses), 3))], axis=1)
 
 
 def _commanded(log: EpisodeLog, closed_fraction: float) -> tuple:

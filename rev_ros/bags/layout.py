@@ -11,6 +11,7 @@ One rosbag2 directory per episode, written with rosbags (CDR, rosbag2 format ver
 | /camera/color/camera_info | sensor_msgs/msg/CameraInfo | intrinsics, one per colour frame |
 | /tf_static | tf2_msgs/msg/TFMessage | base_link -> camera optical frame (offline writer only) |
 | /rev/target_pose | geometry_msgs/msg/PoseStamped | commanded tcp targets in base_link, control rate (optional; the action labels) |
+| /sim/object_pose | geometry_msgs/msg/PoseStamped | the simulator's object pose in base_link, camera rate (optional; simulated demonstrations only, for the state diagnostic) |
 
 Header stamps are the recorded times; the bag's log times equal them for offline-written
 bags (the recorder logs receive times, as `ros2 bag record` does). Episode facts live in the
@@ -27,6 +28,7 @@ DEPTH_IMAGE = '/camera/depth/image_raw'
 COLOR_CAMERA_INFO = '/camera/color/camera_info'
 TF_STATIC = '/tf_static'
 TARGET_POSE = '/rev/target_pose'
+OBJECT_POSE = '/sim/object_pose'
 
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
 IMAGE_TYPE = 'sensor_msgs/msg/Image'
@@ -43,6 +45,7 @@ TOPIC_TYPES = {
     COLOR_CAMERA_INFO: CAMERA_INFO_TYPE,
     TF_STATIC: TF_TYPE,
     TARGET_POSE: POSE_TYPE,
+    OBJECT_POSE: POSE_TYPE,
 }
 REQUIRED_TOPICS = (JOINT_STATES, COLOR_IMAGE)
 

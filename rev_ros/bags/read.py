@@ -227,19 +227,19 @@ def _command_arrays(bag_dir: Path, msgs: list, skipped: dict) -> tuple:
     return times, np.stack([np.asarray(m.position[:7], np.float64) for m in msgs])
 
 
-def _target_arrays(bag_dir: Path, msgs: list, skipped: dict) -> tuple:
-    """(times (S,), targets (S, 7)) from PoseStamped targets, or (None, None) without any.
+def _pose_arrays(bag_dir: Path, topic: str, msgs: list, skipped: dict) -> tuple:
+    """(times (S,), poses (S, 7)) from a PoseStamped stream, or (None, None) without any.
 
-    Targets with a non-finite value or a quaternion far from unit length are skipped and counted."""
+    Poses with a non-finite value or a quaternion far from unit length are skipped and counted."""
     if not msgs:
         return None, None
 
     def problem(msg):
         pose = messages.pose7(msg)
         if not np.all(np.isfinite(pose)):
-            return 'non-finite target pose'
-        return '' if abs(np.linalg.norm(pose[3:]) - 1.0) < 1e-3 else 'target quaternion is not unit length'
-    msgs = _usable(bag_dir, layout.TARGET_POSE, msgs, problem, skipped)
+            return 'non-finite pose'
+        return '' if abs(np.linalg.norm(pose[3:]) - 1.0) < 1e-3 else 'pose quaternion is not unit length'
+    msgs = _usable(bag_dir, topic, msgs, problem, skipped)
     times, msgs = _sorted_by_stamp(msgs)
     return times, np.stack([messages.pose7(m) for m in msgs])
 
@@ -325,7 +325,8 @@ def read_episode(bag_dir, recover: bool = False) -> EpisodeLog:
     streams = _deserialize(bag_dir, present, records, skipped)
     jt, q, qd, grip = _joint_arrays(bag_dir, streams[layout.JOINT_STATES], skipped)
     ct, cmd = _command_arrays(bag_dir, streams[layout.JOINT_CTRL_SINGLE], skipped)
-    tt, targets = _target_arrays(bag_dir, streams[layout.TARGET_POSE], skipped)
+    tt, targets = _pose_arrays(bag_dir, layout.TARGET_POSE, streams[layout.TARGET_POSE], skipped)
+    ot, objects = _pose_arrays(bag_dir, layout.OBJECT_POSE, streams[layout.OBJECT_POSE], skipped)
     it, rgb = _image_stack(bag_dir, layout.COLOR_IMAGE, streams[layout.COLOR_IMAGE], messages.decode_color,
                            skipped)
     depth = None
@@ -345,7 +346,7 @@ def read_episode(bag_dir, recover: bool = False) -> EpisodeLog:
         _log.warning('bag %s: skipped malformed messages %s', bag_dir, skipped)
     return EpisodeLog(joint_times=jt, q=q, qd=qd, gripper=grip, cmd_times=ct, cmd=cmd,
                       image_times=it, rgb=rgb, depth=depth, camera=camera, metadata=metadata,
-                      target_times=tt, targets=targets)
+                      target_times=tt, targets=targets, object_times=ot, object_poses=objects)
 
 
 def load_episodes(directory, skip_bad: bool = True, recover: bool = False) -> tuple:

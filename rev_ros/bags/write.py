@@ -43,6 +43,8 @@ def _topics(log: EpisodeLog) -> dict:
         topics[layout.TF_STATIC] = layout.TF_TYPE
     if log.targets is not None and len(log.targets):
         topics[layout.TARGET_POSE] = layout.POSE_TYPE
+    if log.object_poses is not None and len(log.object_poses):
+        topics[layout.OBJECT_POSE] = layout.POSE_TYPE
     return topics
 
 
@@ -55,6 +57,9 @@ def _joint_messages(log: EpisodeLog):
     if log.targets is not None:
         for t, pose in zip(log.target_times, log.targets):
             yield t, layout.TARGET_POSE, messages.pose_stamped(t, pose, robot.BASE_FRAME)
+    if log.object_poses is not None:
+        for t, pose in zip(log.object_times, log.object_poses):
+            yield t, layout.OBJECT_POSE, messages.pose_stamped(t, pose, robot.BASE_FRAME)
 
 
 def _camera_messages(log: EpisodeLog):
@@ -86,6 +91,9 @@ def check_log(log: EpisodeLog) -> None:
     if (log.targets is None) != (log.target_times is None) or (
             log.targets is not None and tuple(np.shape(log.targets)) != (len(log.target_times), 7)):
         raise ValueError('EpisodeLog.targets must be (S, 7) with S = len(target_times), or both None')
+    if (log.object_poses is None) != (log.object_times is None) or (
+            log.object_poses is not None and tuple(np.shape(log.object_poses)) != (len(log.object_times), 7)):
+        raise ValueError('EpisodeLog.object_poses must be (O, 7) with O = len(object_times), or both None')
 
 
 def write_episode(bag_dir, log: EpisodeLog, storage: str = 'mcap', compress: bool = False):

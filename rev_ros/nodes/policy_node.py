@@ -101,10 +101,16 @@ class PolicyNode(Node):
         self.checkpoint = self.cfg.checkpoint or default_checkpoint()
         if self.cfg.method != 'rev':
             from rev_core.methods import load_method
-            return load_method(self.checkpoint, self.cfg.method, ddim_steps=self.cfg.ddim_steps or None)
-        return RevPolicy.from_checkpoint(
-            self.checkpoint, device=self.cfg.device, ddim_steps=self.cfg.ddim_steps or None,
-            tpp_every=self.cfg.tpp_every or None, interpolator=self.cfg.interpolator)
+            policy = load_method(self.checkpoint, self.cfg.method, ddim_steps=self.cfg.ddim_steps or None)
+        else:
+            policy = RevPolicy.from_checkpoint(
+                self.checkpoint, device=self.cfg.device, ddim_steps=self.cfg.ddim_steps or None,
+                tpp_every=self.cfg.tpp_every or None, interpolator=self.cfg.interpolator)
+        if policy.cfg.encoder.type == 'state':
+            from rev_core.checkpoint import CheckpointError
+            raise CheckpointError(f'checkpoint {self.checkpoint} is a DIAGNOSTIC (encoder.type: state, the '
+                                  'simulator\'s object pose): it runs in `rev eval` only, never on a robot')
+        return policy
 
     @staticmethod
     def _controller_config(cfg):

@@ -46,6 +46,9 @@ class EpisodeLog:
         target_times: (S,) s, stamps of the commanded tcp targets, or None when not recorded.
         targets: (S, 7) commanded tcp targets x y z qx qy qz qw in base_link (what the
             controller streamed on target_pose: the action a demonstration teaches), or None.
+        object_times: (O,) s, stamps of the simulator's object poses, or None (simulation only).
+        object_poses: (O, 7) object pose x y z qx qy qz qw in base_link, or None; with
+            metadata['goal_position'] the privileged state of the DIAGNOSTIC state encoder.
     """
 
     joint_times: np.ndarray
@@ -61,6 +64,8 @@ class EpisodeLog:
     metadata: dict = field(default_factory=dict)
     target_times: np.ndarray | None = None
     targets: np.ndarray | None = None
+    object_times: np.ndarray | None = None
+    object_poses: np.ndarray | None = None
 
     @property
     def duration(self) -> float:

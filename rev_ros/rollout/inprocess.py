@@ -36,6 +36,8 @@ class SimObservation:
         q: (6,) measured joints, rad.
         time_s: simulated time, s.
         camera: the CameraModel (intrinsics, base_T_camera) of rgb and depth, or None.
+        state: (10,) the simulator's privileged state (`SimWorld.privileged_state`: object pose,
+            goal), for the DIAGNOSTIC state encoder only, or None.
     """
 
     rgb: np.ndarray | None
@@ -45,6 +47,7 @@ class SimObservation:
     q: np.ndarray
     time_s: float
     camera: CameraModel | None = None
+    state: np.ndarray | None = None
 
 
 @dataclass
@@ -122,6 +125,7 @@ class _Recorder:
         self.jt, self.q, self.qd, self.g, self.ct, self.cmd = [], [], [], [], [], []
         self.it, self.rgb, self.depth = [], [], []
         self.tt, self.targets = [], []
+        self.ot, self.objects = [], []
 
     def target(self, pose7) -> None:
         """Record a commanded tcp target at the current time (the action of a demonstration)."""
@@ -144,6 +148,8 @@ class _Recorder:
             self.it.append(w.time_s)
             self.rgb.append(rgb)
             self.depth.append(depth)
+            self.ot.append(w.time_s)
+            self.objects.append(w.object_pose())
 
     def log(self, metadata: dict) -> EpisodeLog:
         h, w = self.world.camera.height, self.world.camera.width
@@ -152,7 +158,8 @@ class _Recorder:
             gripper=np.array(self.g), cmd_times=np.array(self.ct), cmd=np.array(self.cmd).reshape(-1, 7),
             image_times=np.array(self.it), rgb=np.array(self.rgb, dtype=np.uint8).reshape(-1, h, w, 3),
             depth=np.array(self.depth, dtype=np.float32).reshape(-1, h, w), camera=camera_model(self.world),
-            metadata=metadata, target_times=np.array(self.tt), targets=np.array(self.targets).reshape(-1, 7))
+            metadata=metadata, target_times=np.array(self.tt), targets=np.array(self.targets).reshape(-1, 7),
+            object_times=np.array(self.ot), object_poses=np.array(self.objects).reshape(-1, 7))
 
 
 def observe(world, with_image: bool = True) -> SimObservation:
@@ -160,7 +167,7 @@ def observe(world, with_image: bool = True) -> SimObservation:
     st = world.state()
     rgb, depth = world.render() if with_image else (None, None)
     return SimObservation(rgb, depth, st.tcp_pose7, st.gripper_m, st.q6, st.time_s,
-                          camera_model(world) if with_image else None)
+                          camera_model(world) if with_image else None, world.privileged_state())
 
 
 def run_episode(world, controller, servo, seed: int, *, max_steps: int | None = None, referring_point=None,
@@ -284,7 +291,8 @@ class _Track:
             meta = {'task': w.task.name, 'seed': int(seed), 'success': bool(ok), 'task_success': bool(task_ok),
                     'referring_point': None if self.point is None else self.point.tolist(),
                     'min_distance_to_point': dist, 'dt': w.task.dt, 'N': w.task.N, 'N1': w.task.N1,
-                    'N2': w.task.N2}
+                    'N2': w.task.N2,
+                    'goal_position': None if w.goal_position() is None else w.goal_position().tolist()}
             log = rec.log(meta)
         poses = np.array(self.poses).reshape(-1, 7)
         return RolloutResult(poses[:, :3].copy(), np.array(self.times), bool(ok), bool(task_ok), dist, steps, log,

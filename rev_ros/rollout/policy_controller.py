@@ -116,7 +116,8 @@ class PolicyController:
             return []
         from rev_core.policy import Observation
         observation = Observation(image=obs.rgb, tcp_pose=np.asarray(obs.tcp_pose, dtype=float),
-                                  gripper=opening_to_binary(obs.gripper_m), depth=depth_frame(obs))
+                                  gripper=opening_to_binary(obs.gripper_m), depth=depth_frame(obs),
+                                  state=getattr(obs, 'state', None))
         segment = self.policy.step(observation)
         self.last_segment = segment
         chunk = [(pose.copy(), self._opening(g)) for pose, g in zip(segment.poses[1:], segment.gripper[1:])]
