@@ -49,8 +49,8 @@ class TaskConfig:
         grasp_yaw: how the scripted expert turns the fingers to the object: 'object' (along the
             object's face normal nearest the tangential direction, so the grasp follows the
             object's yaw) or 'tangential' (tangential whatever the yaw; a 4 cm cube's 5.7 cm
-            diagonal fits the 8 cm opening and closing squares it up, so a policy need not
-            see the yaw of a 6 px cube).
+            diagonal fits the 8 cm opening and the fingers hold it across faces or edges, so a
+            policy need not see the yaw of a 6 px cube).
     """
 
     name: str
