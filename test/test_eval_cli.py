@@ -64,3 +64,17 @@ def test_ros_path_resamples_to_the_control_rate():
     path = resample(samples, 1 / 30)
     assert path.shape == (31, 3)
     assert np.allclose(path[:, 0], 0.2 * np.arange(31) / 30, atol=1e-9)
+
+
+def test_ddim_steps_override_reaches_every_method():
+    from rev_ros.evaluation.harness import EpisodeRunner, EvalSpec
+    runner = EpisodeRunner(EvalSpec('pick_place', str(checkpoint_path('pick_place')), cache_dir=None, ddim_steps=3))
+    try:
+        assert runner.policy('rev').ddim_steps == 3 and runner.policy('linear').ddim_steps == 3
+    finally:
+        runner.close()
+    default = EpisodeRunner(EvalSpec('pick_place', str(checkpoint_path('pick_place')), cache_dir=None))
+    try:
+        assert default.policy('rev').ddim_steps == default.policy('rev').cfg.diffusion.ddim_steps
+    finally:
+        default.close()

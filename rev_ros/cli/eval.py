@@ -19,6 +19,8 @@ def add_parser(sub):
     p.add_argument('--dp-checkpoint', default='',
                    help='dp_concat checkpoint for dp_concat and guided (default: checkpoints/<task>_dp_concat if present)')
     p.add_argument('--guidance-scale', type=float, default=0.5, help='guided: guidance step size (0..1)')
+    p.add_argument('--ddim-steps', type=int, default=None,
+                   help="DDIM steps of every method's sampler, in-process (default: the checkpoint's)")
     p.add_argument('--repeats', type=int, default=1,
                    help='runs per seed with different sampler noise (for the rev report trajectory figure)')
     p.add_argument('--out', default='out/eval', help='directory for results.json and results.md')

@@ -195,6 +195,7 @@ class EvalSpec:
         dp_checkpoint: dp_concat checkpoint directory or None.
         guidance_scale: guidance step size of `guided`.
         cache_dir: expert path cache root (None: no disk cache).
+        ddim_steps: DDIM steps of every method's sampler (None: each checkpoint's own).
     """
 
     task: str
@@ -202,6 +203,7 @@ class EvalSpec:
     dp_checkpoint: str | None = None
     guidance_scale: float = 0.5
     cache_dir: str | None = 'out/cache/expert_paths'
+    ddim_steps: int | None = None
 
 
 class EpisodeRunner:
@@ -240,6 +242,8 @@ class EpisodeRunner:
             name = kw.pop('method')
             if name == 'guided':
                 kw['guidance_scale'] = self.spec.guidance_scale
+            if self.spec.ddim_steps:
+                kw['ddim_steps'] = self.spec.ddim_steps
             self.policies[method] = load_method(self.checkpoint_for(method), name, **kw)
         return self.policies[method]
 
@@ -349,7 +353,7 @@ def _worker_run(indexed_job):
 
 def run_in_process(task_name: str, checkpoint, seeds, grid, progress: bool = True, workers: int = 1,
                    dp_checkpoint=None, guidance_scale: float = 0.5, cache_dir='out/cache/expert_paths',
-                   repeats: int = 1):
+                   repeats: int = 1, ddim_steps: int | None = None):
     """Evaluate (method, setting) pairs of `grid` on `seeds` in the in-process path.
 
     Args:
@@ -364,13 +368,14 @@ def run_in_process(task_name: str, checkpoint, seeds, grid, progress: bool = Tru
         cache_dir: expert path cache (None: no disk cache).
         repeats: runs per (method, setting, seed) with different sampler noise (rows then
             count every run; meant for the trajectory figure, not for the tables).
+        ddim_steps: DDIM steps of every sampler (None: the checkpoints' own).
 
     Returns:
         A list of EpisodeOutcome in (method, setting, seed, rep) order of the grid and seeds.
     """
     from tqdm import tqdm
     spec = EvalSpec(task_name, str(checkpoint), None if dp_checkpoint is None else str(dp_checkpoint),
-                    guidance_scale, None if cache_dir is None else str(cache_dir))
+                    guidance_scale, None if cache_dir is None else str(cache_dir), ddim_steps)
     jobs = [(m, s, int(seed), r) for m, s in grid for seed in seeds for r in range(max(1, repeats))]
     outcomes = [None] * len(jobs)
     bar = tqdm(total=len(jobs), desc=f'eval {task_name} ({workers} worker{"s" if workers > 1 else ""})',

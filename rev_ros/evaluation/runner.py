@@ -59,7 +59,8 @@ def evaluate(args) -> int:
             outcomes = evaluation.run_in_process(args.task, checkpoint, seeds, grid, workers=workers,
                                                  dp_checkpoint=dp_checkpoint,
                                                  guidance_scale=getattr(args, 'guidance_scale', 0.5),
-                                                 repeats=getattr(args, 'repeats', 1))
+                                                 repeats=getattr(args, 'repeats', 1),
+                                                 ddim_steps=getattr(args, 'ddim_steps', None))
     except CheckpointError as err:  # one clear line, no traceback
         print(f'rev eval: unusable checkpoint: {err}', file=sys.stderr)
         return 1
@@ -74,6 +75,7 @@ def evaluate(args) -> int:
             'dp_checkpoint': None if dp_checkpoint is None else str(dp_checkpoint),
             'guided_on': 'dp_concat checkpoint' if dp_checkpoint is not None else 'ReV checkpoint (GDH, point withheld)',
             'guidance_scale': getattr(args, 'guidance_scale', 0.5), 'paths_file': PATHS_FILE,
+            'ddim_steps': getattr(args, 'ddim_steps', None),
             'command': 'rev ' + shlex.join(sys.argv[1:])}
     (out / 'results.json').write_text(json.dumps({'meta': meta, 'rows': rows,
                                                   'episodes': evaluation.outcome_records(outcomes)}, indent=2))
