@@ -30,3 +30,14 @@ def test_best_checkpoint_is_kept_by_success_rate(tmp_path):
     best = ck.load_model(tmp_path / BEST_DIR, ema=True)[0].state_dict()
     final = ck.load_model(tmp_path, ema=True)[0].state_dict()
     assert any(not np.allclose(best[k].numpy(), final[k].numpy()) for k in best)  # step 20, not 30
+
+
+def test_held_out_evaluation_runs_the_trained_method(tmp_path, capsys):
+    """`rev train --method dp_concat --eval-every` evaluates the dp_concat policy (not ReV's)."""
+    from rev_ros.cli.train import held_out_evaluator
+    cfg = tiny_config(n1=20, n2=9, steps=2)  # pick_place's horizon
+    train(make_demos(2, image_size=32, steps=40), cfg, tmp_path, progress=False, method='dp_concat')
+    rate = held_out_evaluator('pick_place', 1, 'dp_concat')(tmp_path)
+    assert 0.0 <= rate <= 1.0 and 'evaluation failed' not in capsys.readouterr().out
+    assert held_out_evaluator('pick_place', 1, 'rev')(tmp_path) == 0.0  # the wrong kind is reported, 0%
+    assert 'evaluation failed' in capsys.readouterr().out

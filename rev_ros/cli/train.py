@@ -93,10 +93,10 @@ def write_report(out: Path, info: dict) -> None:
 EVAL_SEED0 = 10000  # held-out seeds, as `rev eval`
 
 
-def held_out_evaluator(task: str, episodes: int):
-    """checkpoint dir -> plain-setting (no referring point) success rate of ReV on seeds
-    10000 .. 10000 + episodes - 1, in-process (the path `rev eval` runs)."""
-    from rev_core.policy import RevPolicy
+def held_out_evaluator(task: str, episodes: int, method: str = 'rev'):
+    """checkpoint dir -> plain-setting (no referring point) success rate of `method` ('rev' or
+    'dp_concat') on seeds 10000 .. 10000 + episodes - 1, in-process (the path `rev eval` runs)."""
+    from rev_core.methods import load_method
     from rev_ros.arm.kinematics import PiperKinematics
     from rev_ros.arm.servo import ArmServo, ServoConfig
     from rev_ros.rollout.inprocess import run_episode
@@ -108,7 +108,7 @@ def held_out_evaluator(task: str, episodes: int):
     def evaluate(checkpoint) -> float:
         world, wins = SimWorld(load_task(task)), 0
         try:  # a failing evaluation counts as 0% and never ends the training run
-            policy = RevPolicy.from_checkpoint(checkpoint)
+            policy = load_method(checkpoint, method)
             for seed in range(EVAL_SEED0, EVAL_SEED0 + episodes):
                 servo = ArmServo(ServoConfig(rate_hz=world.sim.physics_hz), kin)
                 wins += run_episode(world, PolicyController(policy), servo, seed).task_success
@@ -160,7 +160,7 @@ def run(args) -> int:
     print(f'training {args.task} on {len(demos)} demonstration(s) ({cfg.labels} action labels), '
           f'{cfg.train.steps} steps, seed {cfg.train.seed}')
     t0 = time.perf_counter()
-    evaluate = held_out_evaluator(args.task, args.eval_episodes) if args.eval_every > 0 else None
+    evaluate = held_out_evaluator(args.task, args.eval_episodes, args.method) if args.eval_every > 0 else None
     summary = train(demos, cfg, out, resume=args.resume, progress=True, method=args.method,
                     evaluate=evaluate, eval_every=args.eval_every)
     wall = time.perf_counter() - t0
