@@ -233,6 +233,8 @@ class RecipeConfig:
         blend_half_window: fine steps on each side of the perturbed action that are blended.
         split_mean: mean of the Gaussian history/future split index i, as a fraction of N1.
         split_std: standard deviation of i, as a fraction of N1.
+        gripper_guard_steps: fine steps on each side of a gripper change that no blend window
+            may reach (0 = the paper's recipe: any slot).
     """
 
     perturb_prob: float = 0.7
@@ -242,6 +244,7 @@ class RecipeConfig:
     blend_half_window: int = 16
     split_mean: float = 0.25
     split_std: float = 0.3
+    gripper_guard_steps: int = 0
 
     def __post_init__(self):
         _check(0.0 <= self.perturb_prob <= 1.0, 'perturb_prob must be in [0, 1]')
@@ -252,6 +255,7 @@ class RecipeConfig:
         _check(all(a < b for a, b in zip(self.workspace_min, self.workspace_max)), 'empty workspace box')
         _check(self.blend_half_window >= 1, 'blend_half_window must be >= 1')
         _check(self.split_std >= 0, 'split_std must be >= 0')
+        _check(self.gripper_guard_steps >= 0, 'gripper_guard_steps must be >= 0')
 
 
 @dataclass

@@ -12,12 +12,17 @@ workspace box, and blends the displacement into the fine trajectory around c wit
 rising over [c - w_l, c] and falling over [c, c + w_r]. Position, velocity, acceleration
 and jerk are therefore continuous with the original at both window ends (and at c), and
 the blended trajectory hits the perturbed point exactly at c, so the TPP label k is exact.
+
+With `gripper_guard_steps` > 0 (beyond the paper), the blend windows are shortened to keep that
+many fine steps clear of every gripper change, and k is drawn only among the slots that keep at
+least half a window on each side: a window over a grasp would teach the arm to leave the cube
+while the fingers close (what failed `detour` episodes did).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from rev_core.actions import TRANS
+from rev_core.actions import GRIPPER, TRANS
 from rev_core.config import RecipeConfig
 
 
@@ -39,7 +44,8 @@ def blend_profile(n: int, c: int, left: int, right: int) -> np.ndarray:
     return w
 
 
-def blend_point(fine: np.ndarray, c: int, point: np.ndarray, half_window: int) -> np.ndarray:
+def blend_point(fine: np.ndarray, c: int, point: np.ndarray, half_window: int,
+                right_window: int | None = None) -> np.ndarray:
     """Move fine[c]'s translation to `point`, blending the displacement with smoothstep7.
 
     The window is clipped to the trajectory so the first and last actions never move.
@@ -48,7 +54,8 @@ def blend_point(fine: np.ndarray, c: int, point: np.ndarray, half_window: int) -
         fine: (N, 8) actions.
         c: fine index of the referring action, 0 < c < N - 1.
         point: (3,) new translation, m.
-        half_window: fine steps on each side.
+        half_window: fine steps before c (and after c unless right_window is given).
+        right_window: fine steps after c, or None for half_window.
 
     Returns:
         (N, 8) blended copy with out[c, :3] == point exactly.
@@ -56,7 +63,8 @@ def blend_point(fine: np.ndarray, c: int, point: np.ndarray, half_window: int) -
     n = len(fine)
     if not 0 < c < n - 1:
         raise IndexError(f'blend index {c} must be inside 1..{n - 2}')
-    left, right = min(half_window, c), min(half_window, n - 1 - c)
+    right_window = half_window if right_window is None else right_window
+    left, right = min(half_window, c), min(right_window, n - 1 - c)
     out = fine.copy()
     delta = np.asarray(point, dtype=np.float64) - fine[c, TRANS]
     out[:, TRANS] += blend_profile(n, c, left, right)[:, None] * delta
@@ -74,6 +82,39 @@ def perturb_point(rng: np.random.Generator, p: np.ndarray, cfg: RecipeConfig) ->
     """(3,) p + N(0, sigma^2 I) clipped to the workspace box, m."""
     q = np.asarray(p) + rng.normal(0.0, cfg.sigma_m, 3)
     return np.clip(q, cfg.workspace_min, cfg.workspace_max)
+
+
+def gripper_changes(fine: np.ndarray) -> np.ndarray:
+    """Fine indices t where the binary gripper differs from t - 1 (a grasp or a release)."""
+    g = np.asarray(fine)[:, GRIPPER] > 0.5
+    return np.flatnonzero(g[1:] != g[:-1]) + 1
+
+
+def guarded_windows(fine: np.ndarray, i: int, n1: int, n2: int, half_window: int, guard: int) -> dict:
+    """Referring slots k in i+1 .. N1-2 with their blend windows (left, right), shortened so
+    that no window comes within `guard` fine steps of a gripper change: a synthetic referring
+    action never drags the arm away from a grasp or a release while the fingers move. A slot
+    whose shortened window would be under half the blend window on either side is left out.
+
+    Args:
+        fine: (N, 8) actions (gripper in column 7, 1 = closed).
+        i: history/future split.
+        n1, n2: anchors and actions per segment.
+        half_window: blend half window, fine steps.
+        guard: fine steps kept unblended on each side of a gripper change.
+
+    Returns:
+        {k: (left, right)} fine steps before and after c = k (N2 - 1).
+    """
+    changes = gripper_changes(fine)
+    windows = {}
+    for k in range(i + 1, n1 - 1):
+        c = k * (n2 - 1)
+        left = int(min([half_window] + [c - t - guard - 1 for t in changes if t <= c]))
+        right = int(min([half_window] + [t - guard - c - 1 for t in changes if t > c]))
+        if min(left, right) >= (half_window + 1) // 2:
+            windows[k] = (left, right)
+    return windows
 
 
 def apply_recipe(rng: np.random.Generator, fine: np.ndarray, n1: int, n2: int,
@@ -95,7 +136,15 @@ def apply_recipe(rng: np.random.Generator, fine: np.ndarray, n1: int, n2: int,
     i = sample_split(rng, n1, cfg)
     if rng.random() >= cfg.perturb_prob:
         return fine, i, None, None
-    k = int(rng.integers(i + 1, n1 - 1))  # i+1 .. N1-2
+    left = right = cfg.blend_half_window
+    if cfg.gripper_guard_steps > 0:
+        windows = guarded_windows(fine, i, n1, n2, cfg.blend_half_window, cfg.gripper_guard_steps)
+        if not windows:
+            return fine, i, None, None
+        k = int(list(windows)[rng.integers(len(windows))])
+        left, right = windows[k]
+    else:
+        k = int(rng.integers(i + 1, n1 - 1))  # i+1 .. N1-2
     c = k * (n2 - 1)
     point = perturb_point(rng, fine[c, TRANS], cfg)
-    return blend_point(fine, c, point, cfg.blend_half_window), i, k, point
+    return blend_point(fine, c, point, left, right), i, k, point

@@ -84,3 +84,40 @@ def test_training_batch_shapes_and_consistency():
 def test_nearest_image():
     np.testing.assert_array_equal(nearest_image(np.array([0.0, 1.0, 2.0]), np.array([0.4, 0.6, 5.0])),
                                   [0, 1, 2])
+
+
+def _grasping_trajectory(n1=20, n2=9):
+    """(N, 8) line with the gripper closing at fine step 50 and opening at step 120."""
+    n = (n1 - 1) * (n2 - 1) + 1
+    fine = np.zeros((n, 8))
+    fine[:, 0] = np.linspace(0.2, 0.4, n)
+    fine[:, 2] = 0.1
+    fine[:, 6] = 1.0  # qw (layout x y z + 3 rotation + gripper does not matter here)
+    fine[50:120, A.GRIPPER] = 1.0
+    return fine
+
+
+def test_gripper_guard_keeps_grasp_and_release_unblended():
+    n1, n2, guard = 20, 9, 12
+    fine = _grasping_trajectory(n1, n2)
+    cfg = RecipeConfig(perturb_prob=1.0, gripper_guard_steps=guard)
+    rng = np.random.default_rng(0)
+    labelled = 0
+    for _ in range(400):
+        out, i, k, point = apply_recipe(rng, fine, n1, n2, cfg)
+        for t in (50, 120):  # the fine steps around each gripper change are the demonstration's
+            np.testing.assert_array_equal(out[t - guard:t + guard + 1], fine[t - guard:t + guard + 1])
+        if k is not None:
+            labelled += 1
+            c = k * (n2 - 1)
+            assert i < k <= n1 - 2 and np.array_equal(out[c, :3], point)
+            assert all(abs(c - t) > cfg.blend_half_window // 2 + guard for t in (50, 120))
+    assert labelled > 100  # slots away from the grasp and the release remain
+
+
+def test_no_guard_is_the_papers_recipe_draw_for_draw():
+    fine = _grasping_trajectory()
+    a = [apply_recipe(np.random.default_rng(s), fine, 20, 9, RecipeConfig())[2] for s in range(50)]
+    b = [apply_recipe(np.random.default_rng(s), fine, 20, 9, RecipeConfig(gripper_guard_steps=0))[2]
+         for s in range(50)]
+    assert a == b and any(k is not None and abs(k * 8 - 50) <= 16 for k in a)  # it does blend over grasps

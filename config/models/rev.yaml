@@ -59,6 +59,7 @@ recipe:
   blend_half_window: 16    # fine steps blended on each side (7th-order smoothstep)
   split_mean: 0.25         # history/future split i ~ N(mean * n1, std * n1)
   split_std: 0.3
+  gripper_guard_steps: 0   # fine steps around a gripper change no blend window reaches (0 = paper)
 train:
   steps: 6000
   batch_size: 64
