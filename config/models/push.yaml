@@ -3,7 +3,4 @@
 encoder:
   image_size: 128
 train:
-  steps: 5000
-# Action labels are the commanded tcp targets recorded in the bags (/rev/target_pose), as for
-# pick_place: the measured tcp lags the targets through the servo by 2-5 cm.
-labels: commanded
+  steps: 6000
