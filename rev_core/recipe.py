@@ -15,8 +15,9 @@ the blended trajectory hits the perturbed point exactly at c, so the TPP label k
 
 With `gripper_guard_steps` > 0 (beyond the paper), the blend windows are shortened to keep that
 many fine steps clear of every gripper change, and k is drawn only among the slots that keep at
-least half a window on each side: a window over a grasp would teach the arm to leave the cube
-while the fingers close (what failed `detour` episodes did).
+least half a window on each side. Meant to stop teaching the arm to leave the cube while the
+fingers close (what failed `detour` episodes did); on pick_place it lowered the success rates
+(README), so the bundled recipes keep it off.
 """
 from __future__ import annotations
 

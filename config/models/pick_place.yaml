@@ -10,7 +10,3 @@ train:
 # learned the measured path and streamed it as targets lagged twice (its gripper closed 4 cm
 # higher over the cube than the expert's).
 labels: commanded
-# Synthetic referring actions keep 12 fine steps (0.4 s) clear of the grasp and the release:
-# blended over a grasp, they taught the arm to leave the cube while the fingers closed.
-recipe:
-  gripper_guard_steps: 12
