@@ -88,7 +88,9 @@ class PolicyNode(Node):
         self.joint_gate = JointStateGate(self.kin.lower, self.kin.upper, robot.ARM_MAX_VELOCITY)
         self.controller = PolicyController(policy or self._load_policy(), self._controller_config(self.cfg))
         self.controller.policy.retarget_m = self.cfg.retarget_m
-        self.planner = PlannerThread(self.controller)
+        # a finished plan wakes the executor at once (collected in _on_plan_ready, not at the next tick)
+        self._plan_ready = self.create_guard_condition(self._on_plan_ready)
+        self.planner = PlannerThread(self.controller, on_result=self._plan_ready.trigger)
         self._init_state()
         self._init_io()
         watch_parameters(self, lambda: self.cfg, self._apply_config, check_config)
@@ -267,6 +269,7 @@ class PolicyNode(Node):
         self.status.note = ''
         if self.episode_active:
             self.pending_points = list(points)
+            self._replan_now()
         elif self.status.state == 'done' or not self._inputs_ready():
             self.status.note = 'referring point kept for the next rev/reset'
         else:
@@ -377,6 +380,20 @@ class PolicyNode(Node):
         elif self.planner.busy:
             self._warn(f'target stream ran dry waiting for a planning step (last {self.last_step_ms:.0f} ms, '
                        f'budget {self.cfg.step_budget_ms:.0f} ms)', key='budget')
+
+    def _on_plan_ready(self):
+        """A plan is ready (guard condition from the planner thread): take it and hand the planner
+        its next request now; targets are still published by the timer only."""
+        self._replan_now(collect=True)
+
+    def _replan_now(self, collect: bool = False):
+        """Collect a finished plan and submit the next request between timer ticks, while an
+        episode runs and nothing holds the arm (the timer does the rest)."""
+        if not self.episode_active or self.restart_reason or self._hold_reason()[0]:
+            return
+        if collect:
+            self._collect_plan()
+        self._submit()
 
     def _submit(self):
         """Hand the planner its next request (at most one in flight): reset, splice or step."""

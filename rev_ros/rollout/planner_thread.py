@@ -11,7 +11,9 @@ a planning step:
     'reset'   reset(obs), then set_referring_points        replaces the stream
 
 `configure(**attrs)` sets policy attributes (ddim_steps, tpp_every, interpolator) before the
-next request; `invalidate` drops the results of requests made before it.
+next request; `invalidate` drops the results of requests made before it. `on_result`, when given,
+is called on the worker thread as each result is ready (the node triggers a guard condition with
+it, so the result is collected at once instead of at the next timer tick).
 """
 import queue
 import threading
@@ -45,8 +47,9 @@ class PlanResult:
 class PlannerThread:
     """Runs PolicyController on a worker thread; one request in flight at a time."""
 
-    def __init__(self, controller):
+    def __init__(self, controller, on_result=None):
         self.controller = controller
+        self.on_result = on_result
         self.lock = threading.Lock()
         self.requests = queue.Queue(maxsize=1)
         self.results = queue.Queue()
@@ -110,6 +113,15 @@ class PlannerThread:
                 self.results.put((result, None))
             except Exception as err:  # reported by the node, never kills the thread
                 self.results.put((PlanResult(req, [], None, time.perf_counter() - start), err))
+            self._notify()
+
+    def _notify(self) -> None:
+        if self.on_result is None:
+            return
+        try:
+            self.on_result()
+        except Exception:  # e.g. the node's context is gone at shutdown: the timer still polls
+            pass
 
     def stop(self, timeout: float = 5.0):
         """End the worker thread (waits for a step in progress, at most `timeout` s)."""
