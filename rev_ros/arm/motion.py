@@ -179,8 +179,7 @@ class JointTrajectoryGenerator:
         vmax = np.asarray(self.limits.max_velocity)
         vel = np.zeros(self.dof) if qd_goal is None else np.clip(qd_goal, -vmax, vmax)
         # no velocity at a goal from which braking would run past a limit
-        acc, jerk = np.asarray(self.limits.max_acceleration), np.asarray(self.limits.max_jerk)
-        reach = vel * vel / (2.0 * acc) + np.abs(vel) * acc / jerk  # braking distance bound, rad
+        reach = braking_travel_bound(vel, np.zeros(self.dof), self._acc, self._jerk)
         vel[((vel > 0) & (goal + reach > self.upper)) | ((vel < 0) & (goal - reach < self.lower))] = 0.0
         self._inp.control_interface = ControlInterface.Position
         self._inp.target_position = goal.tolist()

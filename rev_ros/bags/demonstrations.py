@@ -46,10 +46,10 @@ def held_values(sample_times: np.ndarray, value_times: np.ndarray, values: np.nd
     Args:
         sample_times: (T,) s.
         value_times: (C,) s, sorted.
-        values: (C,) values.
+        values: (C, ...) values.
 
     Returns:
-        (T,) held values.
+        (T, ...) held values.
     """
     idx = np.searchsorted(value_times, sample_times, side='right') - 1
     return np.asarray(values)[np.clip(idx, 0, len(values) - 1)]
@@ -128,9 +128,8 @@ def privileged_states(log: EpisodeLog, times: np.ndarray) -> np.ndarray | None:
     """
     if log.object_poses is None or not len(log.object_poses):
         return None
-    idx = np.searchsorted(np.asarray(log.object_times), np.asarray(times), side='right') - 1
-    poses = np.asarray(log.object_poses, np.float64)[np.clip(idx, 0, len(log.object_poses) - 1)]
-    goal = (log.metadata or {}).get('goal_position') if isinstance(log.metadata, dict) else None
+    poses = held_values(np.asarray(times), np.asarray(log.object_times), np.asarray(log.object_poses, np.float64))
+    goal = log.metadata.get('goal_position') if isinstance(log.metadata, dict) else None
     goal = np.zeros(3) if goal is None else np.asarray(goal, np.float64)
     return np.concatenate([poses, np.broadcast_to(goal, (len(poses), 3))], axis=1)
 

@@ -288,11 +288,12 @@ class _Track:
         ok = task_ok and (dist is None or dist <= w.task.via_success_radius_m)
         log = None
         if rec:
+            goal = w.goal_position()
             meta = {'task': w.task.name, 'seed': int(seed), 'success': bool(ok), 'task_success': bool(task_ok),
                     'referring_point': None if self.point is None else self.point.tolist(),
                     'min_distance_to_point': dist, 'dt': w.task.dt, 'N': w.task.N, 'N1': w.task.N1,
                     'N2': w.task.N2,
-                    'goal_position': None if w.goal_position() is None else w.goal_position().tolist()}
+                    'goal_position': None if goal is None else goal.tolist()}
             log = rec.log(meta)
         poses = np.array(self.poses).reshape(-1, 7)
         return RolloutResult(poses[:, :3].copy(), np.array(self.times), bool(ok), bool(task_ok), dist, steps, log,
