@@ -103,6 +103,7 @@ class Recorded:
 
     commands: list = field(default_factory=list)   # joint_ctrl_single positions (7,)
     states: list = field(default_factory=list)     # sim joint_states: (t, q (6,), qd (6,), gripper)
+    state_stamps: list = field(default_factory=list)  # header stamp of each state, s (sim time with publish_clock)
     statuses: list = field(default_factory=list)   # ik_status: (t, status code, message)
 
 
@@ -149,6 +150,7 @@ class Driver:
         if len(msg.name) >= 7 and len(msg.position) >= 7:
             v = np.asarray(msg.velocity[:6]) if len(msg.velocity) >= 6 else np.zeros(6)
             self.rec.states.append((time.monotonic(), np.asarray(msg.position[:6]), v, msg.position[6]))
+            self.rec.state_stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
 
     def _on_status(self, msg: DiagnosticStatus) -> None:
         values = {kv.key: kv.value for kv in msg.values}

@@ -292,16 +292,25 @@ def signal_rounds(rounds: int, log_dir, nodes=SYSTEM, work_s: float = 1.0,
 VICTIMS = ('target_source', 'ik_node', 'sim_bridge_node')
 DISCONTINUITIES = VICTIMS + ('sim_reset',)  # sim_reset: /sim/reset teleports the arm while ik_node holds
 REST_SPEED_RAD_S = 0.02
+SIM_CLOCK = ('publish_clock:=true',)  # joint states stamped in simulated time: rest is timed by the physics
 
 
-def _rest_time(states, t_kill: float):
-    """Seconds from t_kill until the simulated arm is at rest for good (all |qd| below
-    REST_SPEED_RAD_S from then on); None when it never is."""
-    after = [(t, qd) for t, _q, qd, _g in states if t > t_kill]
-    moving = [t for t, qd in after if np.max(np.abs(qd)) >= REST_SPEED_RAD_S]
-    if not after or (moving and moving[-1] == after[-1][0]):
+def _rest_time(states, stamps, t_kill: float):
+    """Simulated seconds from t_kill until the arm is at rest for good (all |qd| below
+    REST_SPEED_RAD_S from then on); None when it never is.
+
+    Args:
+        states: driver.rec.states, (receive time s, q, qd, gripper) each.
+        stamps: their header stamps, s of simulated time (the sim publishes its clock), so a
+            simulator starved of the CPU for a while on a loaded machine does not count as motion.
+        t_kill: receive-clock time of the kill, s.
+    """
+    after = [(stamp, qd) for (t, _q, qd, _g), stamp in zip(states, stamps) if t > t_kill]
+    before = [stamp for (t, *_), stamp in zip(states, stamps) if t <= t_kill]
+    moving = [stamp for stamp, qd in after if np.max(np.abs(qd)) >= REST_SPEED_RAD_S]
+    if not after or not before or (moving and moving[-1] == after[-1][0]):
         return None
-    return float((moving[-1] if moving else t_kill) - t_kill)
+    return float(max((moving[-1] if moving else before[-1]) - before[-1], 0.0))
 
 
 def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float = 1.5) -> dict:
@@ -311,14 +320,15 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
     'sim_bridge_node' are SIGKILLed processes, restarted after `after_s`.
 
     Returns:
-        {'rest_s': time from the kill until the arm is at rest (None for the sim itself),
+        {'rest_s': simulated s from the kill until the arm is at rest (None for the sim itself),
          'commands': command_violations of each ik_node process's stream (worst of the two),
          'restart_jump_rad': first command of a restarted ik_node minus the measured joints,
          'recovered': the arm tracks the circle again (tcp within 2 cm), 'tracking_error_m',
          'exit_codes', 'problems' (of the processes that were not killed)}.
     """
     ns = fresh_namespace(f'kill_{victim}')
-    procs = {n: launch(n, ns, log_dir) for n in ('sim_bridge_node', 'ik_node')}
+    procs = {n: launch(n, ns, log_dir, SIM_CLOCK if n == 'sim_bridge_node' else ())
+             for n in ('sim_bridge_node', 'ik_node')}
     driver = Driver(ns)
     quat = _home_quaternion()
     kin = PiperKinematics()
@@ -347,10 +357,10 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
         else:
             driver.spin_for(after_s)
         result['rest_s'] = (None if victim in ('sim_bridge_node', 'sim_reset')
-                            else _rest_time(driver.rec.states, t_kill))
+                            else _rest_time(driver.rec.states, driver.rec.state_stamps, t_kill))
         t_restart = time.monotonic()
         if victim in procs:
-            procs[victim] = launch(victim, ns, log_dir)
+            procs[victim] = launch(victim, ns, log_dir, SIM_CLOCK if victim == 'sim_bridge_node' else ())
         driver.wait_for(lambda: any(t > t_restart for t, _c in driver.rec.commands)
                         and any(t > t_restart for t, *_ in driver.rec.states), STARTUP_S,
                         poke=lambda: send(0.0))
