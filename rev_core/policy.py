@@ -52,6 +52,27 @@ from rev_core.pointcloud import CloudSettings, DepthFrame, cloud_from_frame
 POINT_RETARGET_M = 0.05  # moves up to this re-target the same slots; larger ones are new points
 POINT_MOVE_TOLERANCE_M = POINT_RETARGET_M  # old name
 INTERPOLATOR_LDH = 'ldh'
+GRIPPER_GUARD = (3, 3)  # anchors kept free before / from a gripper change on (RevPolicy.gripper_guard)
+
+
+def guarded_slots(gripper, before: int, after: int) -> np.ndarray:
+    """The `before` slots ahead of each gripper change and the `after` slots from it on.
+
+    A change is at slot t when gripper[t] != gripper[t - 1] (t is the first anchor with the new
+    command); slots t - before .. t + after - 1 are guarded. (0, 0) guards nothing.
+
+    Args:
+        gripper: (N1,) binary gripper command per anchor (1 = closed).
+        before, after: guard widths, anchors (>= 0).
+
+    Returns:
+        (N1,) bool.
+    """
+    g = np.asarray(gripper, dtype=float).ravel()
+    out = np.zeros(g.size, dtype=bool)
+    for t in np.flatnonzero(np.abs(np.diff(g)) > 0.5) + 1:
+        out[max(t - before, 0): t + after] = True
+    return out
 
 
 @dataclass
@@ -126,11 +147,15 @@ class RevPolicy:
             the history (a moving point); a larger move is a new list.
         noise_scale: temperature of the sampler's initial noise (1 = as trained; see
             `rev_core.diffusion.ddim_sample`).
+        gripper_guard: (before, after) anchors: TPP places no referring anchor in the `before`
+            slots ahead of a gripper change of the unsteered plan nor in the `after` slots from
+            it on, so a referring point never bends a grasp or a release (beyond the paper; see
+            `guarded_slots`). None or (0, 0) is the paper's unconstrained argmax.
     """
 
     def __init__(self, model, cfg, normalizer, device='cpu', ddim_steps=None, tpp_every=None,
                  interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1, retarget_m=POINT_RETARGET_M,
-                 noise_scale=1.0):
+                 noise_scale=1.0, gripper_guard=GRIPPER_GUARD):
         if interpolator != INTERPOLATOR_LDH and interpolator not in INTERPOLATORS:
             raise ValueError(f'interpolator must be ldh or one of {sorted(INTERPOLATORS)}')
         if tpp_every is not None and tpp_every < 1:
@@ -147,6 +172,10 @@ class RevPolicy:
         if not 0.0 <= float(noise_scale) <= 1.0:
             raise ValueError(f'noise_scale must be in 0..1, got {noise_scale}')
         self.noise_scale = float(noise_scale)
+        self.gripper_guard = None if gripper_guard is None or not any(gripper_guard) \
+            else tuple(int(v) for v in gripper_guard)
+        if self.gripper_guard is not None and (len(self.gripper_guard) != 2 or min(self.gripper_guard) < 0):
+            raise ValueError(f'gripper_guard must be (before, after) anchors >= 0, got {gripper_guard}')
         self.points: list[np.ndarray] = []   # referring points in order, m
         self.ks: list[int | None] = []       # their slots (None = not assigned)
         self._history: list[np.ndarray] = []
@@ -154,11 +183,12 @@ class RevPolicy:
 
     @classmethod
     def from_checkpoint(cls, ckpt_dir, device='cpu', ddim_steps=None, tpp_every=None,
-                        interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1, noise_scale=1.0) -> 'RevPolicy':
+                        interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1, noise_scale=1.0,
+                        gripper_guard=GRIPPER_GUARD) -> 'RevPolicy':
         """Load the EMA weights of a checkpoint directory (CheckpointError if unusable)."""
         model, cfg, normalizer = load_model(ckpt_dir, ema=True)
         return cls(model, cfg, normalizer, device, ddim_steps, tpp_every, interpolator, seed, num_threads,
-                   noise_scale=noise_scale)
+                   noise_scale=noise_scale, gripper_guard=gripper_guard)
 
     # ----------------------------------------------------------------- state
     @property
@@ -319,16 +349,34 @@ class RevPolicy:
             self.ks[j] = None  # more points than free slots: the last ones wait unassigned
         pending = pending[:self.n1 - 1 - self.i]
         lowest = self.i + 1
+        guarded = self._guarded_slots(feat) if pending else np.zeros(self.n1, dtype=bool)
         for n, j in enumerate(pending):
             highest = self.n1 - 1 - (len(pending) - 1 - n)  # keep a slot for each later point
             point = self._tensor(self.norm.normalize_point(self.points[j]))[None]
             logits = self.model.tpp(hist, split, point, feat)[0].clone()  # (N1,)
             slots = torch.arange(self.n1, device=logits.device)
-            logits[(slots < lowest) | (slots > highest)] = float('-inf')
+            outside = (slots < lowest) | (slots > highest)
+            blocked = outside | torch.as_tensor(guarded, device=logits.device)
+            logits[blocked if not bool(blocked.all()) else outside] = float('-inf')
             self.ks[j] = int(logits.argmax())
             lowest = self.ks[j] + 1
         self.tpp_calls += 1
         self._tpp_pending = False
+
+    def _guarded_slots(self, feat) -> np.ndarray:
+        """(N1,) bool: the slots `gripper_guard` keeps free, around the gripper changes of the
+        history followed by an unsteered global plan (one extra GDH sample per TPP call)."""
+        if self.gripper_guard is None:
+            return np.zeros(self.n1, dtype=bool)
+        known, mask = self._padded_history(), gdh_mask(self.i, self.n1)
+        m = self._tensor(mask)[None].bool()
+
+        def denoise(z, t):
+            return self.model.gdh(z, m, t, feat)
+        z = ddim_sample(denoise, self.model.schedule, self._tensor(self.norm.normalize(known))[None],
+                        m, self.ddim_steps, self.generator, noise_scale=self.noise_scale)
+        plan = self._to_physical(z[0], known, mask)
+        return guarded_slots(plan[:, A.GRIPPER], *self.gripper_guard)
 
     def _gdh_known(self) -> tuple[np.ndarray, np.ndarray]:
         known, mask = self._padded_history(), gdh_mask(self.i, self.n1)

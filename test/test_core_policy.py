@@ -109,3 +109,57 @@ def test_commanded_labels_take_the_last_commanded_anchor_as_proprioception(parts
         return pol.step(Observation(demo.images[0], lagging, 0.0)).anchors
     np.testing.assert_array_equal(first_segments('commanded', 0.0), first_segments('commanded', 0.03))
     assert not np.array_equal(first_segments('measured', 0.0), first_segments('measured', 0.03))
+
+
+def test_guarded_slots_cover_the_slots_around_every_gripper_change():
+    from rev_core.policy import guarded_slots
+    grip = [0, 0, 0, 0, 0, 1, 1, 1, 1, 0, 0, 0]  # closes at slot 5, opens at slot 9
+    np.testing.assert_array_equal(np.flatnonzero(guarded_slots(grip, 2, 1)), [3, 4, 5, 7, 8, 9])
+    np.testing.assert_array_equal(np.flatnonzero(guarded_slots(grip, 3, 3)), [2, 3, 4, 5, 6, 7, 8, 9, 10, 11])
+    assert not guarded_slots(grip, 0, 0).any() and not guarded_slots([1] * 6, 3, 3).any()
+    assert guarded_slots([1, 0, 0, 0], 5, 1).tolist() == [True, True, False, False]  # clipped at slot 0
+
+
+def _tpp_peaked_at(pol, slot):
+    import torch
+
+    class Peaked(torch.nn.Module):
+        def forward(self, hist, split, point, feat):  # best at `slot`, then its neighbours
+            return -torch.abs(torch.arange(pol.n1, dtype=torch.float32) - slot)[None]
+    pol.model.tpp = Peaked()
+
+
+def test_gripper_guard_moves_the_slot_off_a_grasp_and_falls_back_when_nothing_is_free(parts, monkeypatch):
+    import copy
+    model, cfg, norm, demo = parts
+    k_of = {}
+    for guard, blocked in (((1, 1), [2, 3]), ((1, 1), list(range(N1))), (None, [2, 3])):
+        pol = RevPolicy(copy.deepcopy(model), cfg, norm, gripper_guard=guard)
+        pol.reset(demo.tcp[0], demo.gripper[0])
+        _tpp_peaked_at(pol, 3)
+        mask = np.isin(np.arange(N1), blocked)
+        monkeypatch.setattr(pol, '_guarded_slots', lambda feat, mask=mask, guard=guard:
+                            mask if guard else np.zeros(N1, dtype=bool))
+        pol.set_referring_point([0.3, 0.0, 0.3])
+        pol.step(_obs(pol, demo))
+        k_of[(guard, len(blocked))] = pol.k
+    assert k_of[((1, 1), 2)] == 4  # 3 and 2 are guarded: the best free slot
+    assert k_of[((1, 1), N1)] == 3  # no free slot: the paper's argmax
+    assert k_of[(None, 2)] == 3
+
+
+def test_gripper_guard_reads_the_unsteered_plan_and_off_means_none(parts):
+    model, cfg, norm, demo = parts
+    pol = RevPolicy(model, cfg, norm, gripper_guard=(0, 0))
+    assert pol.gripper_guard is None
+    with pytest.raises(ValueError, match='gripper_guard'):
+        RevPolicy(model, cfg, norm, gripper_guard=(3, -2))
+    pol = RevPolicy(model, cfg, norm, gripper_guard=(N1, N1))  # every slot near any change
+    pol.reset(demo.tcp[0], demo.gripper[0])
+    import torch
+    with torch.inference_mode():
+        feat = pol._encode(_obs(pol, demo))
+        guarded = pol._guarded_slots(feat)
+    assert guarded.shape == (N1,) and guarded.dtype == bool
+    # the plan's gripper column decides: all guarded if it changes anywhere, none if constant
+    assert guarded.all() or not guarded.any()

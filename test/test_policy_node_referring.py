@@ -69,6 +69,8 @@ class User(FakeRobot):
             pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
         elif isinstance(value, list) and value and isinstance(value[0], str):
             pv = ParameterValue(type=ParameterType.PARAMETER_STRING_ARRAY, string_array_value=value)
+        elif isinstance(value, list) and value and all(isinstance(v, int) for v in value):
+            pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER_ARRAY, integer_array_value=value)
         elif isinstance(value, list):
             pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=[float(v) for v in value])
         else:
@@ -205,6 +207,9 @@ def test_5_live_parameters_and_frame_aliases(user):
     assert not bad.successful and 'below' in bad.reason
     assert not fake.set_param('control_rate_hz', 50.0).successful   # read-only
     assert fake.set_param('ddim_steps', 5).successful
+    bad = fake.set_param('gripper_guard', [3, 3, 3])
+    assert not bad.successful and 'gripper_guard' in bad.reason
+    assert fake.set_param('gripper_guard', [0, 0]).successful and fake.set_param('gripper_guard', [3, 3]).successful
     t1 = time.monotonic()
     fake.point_pub.publish(make_point_stamped([0.3, 0.0, 0.2], frame_id='map'))
     assert fake.spin_until(lambda: fake.status_after(t1, "'map'") and fake.status_after(t1, 'frame_aliases'), 10.0)

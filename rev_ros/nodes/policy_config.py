@@ -9,6 +9,8 @@ from rev_msgs_py.geometry import transform_matrix
 from rev_ros.arm import robot
 from rev_ros.paths import checkpoint_path
 
+GRIPPER_GUARD = (3, 3)  # the default of rev_core.policy.GRIPPER_GUARD (kept torch-free here)
+
 
 @dataclass
 class PolicyNodeConfig:
@@ -19,6 +21,8 @@ class PolicyNodeConfig:
         device: torch device for inference.
         ddim_steps: denoising steps at inference (0 = the checkpoint's default).
         tpp_every: re-run temporal-position prediction every n anchor steps (0 = once per point).
+        gripper_guard: [before, after] anchors around a planned gripper change where no referring
+            anchor is placed (rev_core.policy.RevPolicy.gripper_guard); [0, 0] = the paper's TPP.
         interpolator: 'ldh' (the local diffusion head) or a baseline: linear, cubic, min_snap.
         method: 'rev' or a baseline of rev_core.methods.load_method (none, guided, dp_concat; the
             checkpoint must be of the matching kind); read at start-up.
@@ -58,6 +62,7 @@ class PolicyNodeConfig:
     device: str = 'cpu'
     ddim_steps: int = 0
     tpp_every: int = 0
+    gripper_guard: list = field(default_factory=lambda: list(GRIPPER_GUARD))
     interpolator: str = 'ldh'
     method: str = 'rev'
     control_rate_hz: float = 30.0
@@ -97,7 +102,7 @@ SHOULDER = np.array([0.0, 0.0, 0.123])  # joint2 axis height above base_link (m)
 
 # Parameters that can change while the node runs (`ros2 param set`); every other one is
 # read-only (topics, rates, checkpoint, device: a change needs a restart).
-LIVE = ('ddim_steps', 'tpp_every', 'interpolator', 'camera_timeout_s', 'step_budget_ms',
+LIVE = ('ddim_steps', 'tpp_every', 'gripper_guard', 'interpolator', 'camera_timeout_s', 'step_budget_ms',
         'joint_state_timeout_s', 'arm_jump_m', 'retarget_m', 'min_replan_interval_s',
         'time_scale_referring', 'referring_max_speed_mps', 'referring_dwell', 'frame_aliases',
         'extra_frames', 'extra_frame_poses', 'workspace_min', 'workspace_max', 'max_reach_m')
@@ -108,6 +113,12 @@ RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1
           'referring_dwell': (0, 100), 'max_reach_m': (0.05, 2.0), 'camera_width': (0, 100000),
           'camera_height': (0, 100000)}
 INTERPOLATOR_NAMES = ('ldh', 'linear', 'cubic', 'min_snap')
+
+
+def gripper_guard_of(cfg: 'PolicyNodeConfig'):
+    """The RevPolicy gripper_guard of the parameter: (before, after), None for [0, 0]."""
+    guard = tuple(int(v) for v in cfg.gripper_guard)
+    return guard if any(guard) else None
 
 
 def read_only_names(cfg: 'PolicyNodeConfig') -> tuple:
@@ -130,6 +141,9 @@ def check_config(cfg: 'PolicyNodeConfig') -> str:
         return f'method must be one of {list(METHOD_NAMES)}, got {cfg.method!r}'
     if cfg.ddim_steps < 0 or cfg.tpp_every < 0:
         return 'ddim_steps and tpp_every must be >= 0'
+    guard = list(cfg.gripper_guard)
+    if len(guard) != 2 or not all(isinstance(v, int) and 0 <= v <= 100 for v in guard):
+        return f'gripper_guard must be [before, after] anchors in 0..100 ([0, 0] = off), got {guard}'
     if not all(isinstance(a, str) and a for a in cfg.frame_aliases):
         return f'frame_aliases must be frame names, got {list(cfg.frame_aliases)}'
     try:

@@ -43,7 +43,7 @@ from rev_ros.arm import robot
 from rev_msgs_py.params import declare_from_dataclass, watch_parameters
 from rev_ros.nodes.params import run_node
 from rev_ros.nodes.policy_config import (RANGES, PolicyNodeConfig, check_config, check_workspace, default_checkpoint,
-                                         known_frames, read_only_names, unknown_frame_hint)
+                                         gripper_guard_of, known_frames, read_only_names, unknown_frame_hint)
 from rev_ros.nodes.status_board import StatusBoard
 from rev_ros.rollout.planner_thread import PlannerThread
 from rev_ros.rollout.target_stream import TargetStream
@@ -107,7 +107,8 @@ class PolicyNode(Node):
         else:
             policy = RevPolicy.from_checkpoint(
                 self.checkpoint, device=self.cfg.device, ddim_steps=self.cfg.ddim_steps or None,
-                tpp_every=self.cfg.tpp_every or None, interpolator=self.cfg.interpolator)
+                tpp_every=self.cfg.tpp_every or None, interpolator=self.cfg.interpolator,
+                gripper_guard=gripper_guard_of(self.cfg))
         if policy.cfg.encoder.type == 'state':
             from rev_core.checkpoint import CheckpointError
             raise CheckpointError(f'checkpoint {self.checkpoint} is a DIAGNOSTIC (encoder.type: state, the '
@@ -128,7 +129,7 @@ class PolicyNode(Node):
         self.controller.cfg = self._controller_config(cfg)
         self.planner.configure(ddim_steps=cfg.ddim_steps or self.default_ddim_steps,
                                tpp_every=cfg.tpp_every or None, interpolator=cfg.interpolator,
-                               retarget_m=cfg.retarget_m)
+                               retarget_m=cfg.retarget_m, gripper_guard=gripper_guard_of(cfg))
 
     def _init_state(self):
         self.checkpoint = getattr(self, 'checkpoint', '(given)')
