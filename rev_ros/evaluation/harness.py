@@ -71,6 +71,10 @@ class EpisodeOutcome:
         points: (M, 3) referring points of the episode.
         rep: repeat index: the sampler noise of repeat r > 0 is seeded with (seed, r) instead
             of seed (`rev eval --repeats`, for the trajectory figure).
+        slots: TPP slot k of each point at the end of the episode (ReV's heads; [] otherwise).
+        gripper_changes: anchors of the executed history where the gripper command changed
+            (ReV's heads; [] otherwise): with `slots`, where a point was visited relative to
+            the grasp and the release.
     """
 
     task: str
@@ -85,6 +89,19 @@ class EpisodeOutcome:
     grasp_offset_m: float | None = None
     points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     rep: int = 0
+    slots: list = field(default_factory=list)
+    gripper_changes: list = field(default_factory=list)
+
+
+def slot_record(policy) -> tuple[list, list]:
+    """(slots, gripper_changes) of a ReV-headed policy after its episode; ([], []) for others."""
+    from rev_core import actions as A
+    inner = getattr(policy, 'policy', policy)  # WithheldPointPolicy wraps one
+    if not hasattr(inner, 'ks') or not getattr(inner, '_history', None):
+        return [], []
+    grip = np.asarray(inner.history)[:, A.GRIPPER]
+    changes = (np.flatnonzero(np.abs(np.diff(grip)) > 0.5) + 1).tolist()
+    return [None if k is None else int(k) for k in inner.ks], [int(c) for c in changes]
 
 
 # ------------------------------------------------------------------------------ failures
@@ -274,6 +291,7 @@ class EpisodeRunner:
         outcome = self._outcome(method, setting, seed, result, controller, points, start_obj, objects,
                                 spec.motion)
         outcome.rep = rep
+        outcome.slots, outcome.gripper_changes = slot_record(policy)
         return outcome
 
     def _outcome(self, method, setting, seed, result, controller, points, start_obj, objects, motion=None):
