@@ -52,7 +52,7 @@ from rev_core.pointcloud import CloudSettings, DepthFrame, cloud_from_frame
 POINT_RETARGET_M = 0.05  # moves up to this re-target the same slots; larger ones are new points
 POINT_MOVE_TOLERANCE_M = POINT_RETARGET_M  # old name
 INTERPOLATOR_LDH = 'ldh'
-GRIPPER_GUARD = (3, 3)  # anchors kept free before / from a gripper change on (RevPolicy.gripper_guard)
+GRIPPER_GUARD = (4, 3)  # anchors kept free before / from a gripper change on (RevPolicy.gripper_guard)
 
 
 def guarded_slots(gripper, before: int, after: int) -> np.ndarray:

@@ -163,3 +163,9 @@ def test_gripper_guard_reads_the_unsteered_plan_and_off_means_none(parts):
     assert guarded.shape == (N1,) and guarded.dtype == bool
     # the plan's gripper column decides: all guarded if it changes anywhere, none if constant
     assert guarded.all() or not guarded.any()
+
+
+def test_the_node_default_of_gripper_guard_mirrors_the_policy_default():
+    from rev_core.policy import GRIPPER_GUARD
+    from rev_ros.nodes.policy_config import GRIPPER_GUARD as NODE_DEFAULT, PolicyNodeConfig
+    assert NODE_DEFAULT == GRIPPER_GUARD and tuple(PolicyNodeConfig().gripper_guard) == GRIPPER_GUARD

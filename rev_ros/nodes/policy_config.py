@@ -9,7 +9,7 @@ from rev_msgs_py.geometry import transform_matrix
 from rev_ros.arm import robot
 from rev_ros.paths import checkpoint_path
 
-GRIPPER_GUARD = (3, 3)  # the default of rev_core.policy.GRIPPER_GUARD (kept torch-free here)
+GRIPPER_GUARD = (4, 3)  # the default of rev_core.policy.GRIPPER_GUARD (kept torch-free here)
 
 
 @dataclass
