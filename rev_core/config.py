@@ -180,14 +180,21 @@ class SlotTransformerConfig(TransformerConfig):
 
     Args:
         slot_pe: temporal-position embedding of the slots, 'sinusoidal' (fixed) or 'learned'.
+        gripper_guard: inference only: [before, after] slots around each gripper change of
+            the unsteered plan that TPP leaves free ([0, 0] = the paper's argmax; see
+            rev_core.policy.RevPolicy). Per task, because a gripper that closes at the start
+            (push) has no grasp to protect.
     """
 
     width: int = 64
     slot_pe: str = 'sinusoidal'
+    gripper_guard: list = field(default_factory=lambda: [4, 3])
 
     def __post_init__(self):
         super().__post_init__()
         _check(self.slot_pe in ('sinusoidal', 'learned'), f'bad slot_pe {self.slot_pe}')
+        _check(len(self.gripper_guard) == 2 and min(self.gripper_guard) >= 0,
+               f'gripper_guard must be [before, after] >= 0, got {self.gripper_guard}')
 
 
 @dataclass

@@ -52,7 +52,7 @@ from rev_core.pointcloud import CloudSettings, DepthFrame, cloud_from_frame
 POINT_RETARGET_M = 0.05  # moves up to this re-target the same slots; larger ones are new points
 POINT_MOVE_TOLERANCE_M = POINT_RETARGET_M  # old name
 INTERPOLATOR_LDH = 'ldh'
-GRIPPER_GUARD = (4, 3)  # anchors kept free before / from a gripper change on (RevPolicy.gripper_guard)
+CHECKPOINT_GUARD = 'checkpoint'  # RevPolicy(gripper_guard=...): the checkpoint's slot_transformer.gripper_guard
 
 
 def guarded_slots(gripper, before: int, after: int) -> np.ndarray:
@@ -150,12 +150,14 @@ class RevPolicy:
         gripper_guard: (before, after) anchors: TPP places no referring anchor in the `before`
             slots ahead of a gripper change of the unsteered plan nor in the `after` slots from
             it on, so a referring point never bends a grasp or a release (beyond the paper; see
-            `guarded_slots`). None or (0, 0) is the paper's unconstrained argmax.
+            `guarded_slots`). CHECKPOINT_GUARD (the default) takes the checkpoint's
+            `slot_transformer.gripper_guard` ((4, 3); push's is (0, 0)); None or (0, 0) is the
+            paper's unconstrained argmax.
     """
 
     def __init__(self, model, cfg, normalizer, device='cpu', ddim_steps=None, tpp_every=None,
                  interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1, retarget_m=POINT_RETARGET_M,
-                 noise_scale=1.0, gripper_guard=GRIPPER_GUARD):
+                 noise_scale=1.0, gripper_guard=CHECKPOINT_GUARD):
         if interpolator != INTERPOLATOR_LDH and interpolator not in INTERPOLATORS:
             raise ValueError(f'interpolator must be ldh or one of {sorted(INTERPOLATORS)}')
         if tpp_every is not None and tpp_every < 1:
@@ -172,10 +174,7 @@ class RevPolicy:
         if not 0.0 <= float(noise_scale) <= 1.0:
             raise ValueError(f'noise_scale must be in 0..1, got {noise_scale}')
         self.noise_scale = float(noise_scale)
-        self.gripper_guard = None if gripper_guard is None or not any(gripper_guard) \
-            else tuple(int(v) for v in gripper_guard)
-        if self.gripper_guard is not None and (len(self.gripper_guard) != 2 or min(self.gripper_guard) < 0):
-            raise ValueError(f'gripper_guard must be (before, after) anchors >= 0, got {gripper_guard}')
+        self.gripper_guard = gripper_guard
         self.points: list[np.ndarray] = []   # referring points in order, m
         self.ks: list[int | None] = []       # their slots (None = not assigned)
         self._history: list[np.ndarray] = []
@@ -184,11 +183,25 @@ class RevPolicy:
     @classmethod
     def from_checkpoint(cls, ckpt_dir, device='cpu', ddim_steps=None, tpp_every=None,
                         interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1, noise_scale=1.0,
-                        gripper_guard=GRIPPER_GUARD) -> 'RevPolicy':
+                        gripper_guard=CHECKPOINT_GUARD) -> 'RevPolicy':
         """Load the EMA weights of a checkpoint directory (CheckpointError if unusable)."""
         model, cfg, normalizer = load_model(ckpt_dir, ema=True)
         return cls(model, cfg, normalizer, device, ddim_steps, tpp_every, interpolator, seed, num_threads,
                    noise_scale=noise_scale, gripper_guard=gripper_guard)
+
+    @property
+    def gripper_guard(self) -> tuple[int, int] | None:
+        """(before, after) slots TPP leaves free around a gripper change, None when off."""
+        return self._gripper_guard
+
+    @gripper_guard.setter
+    def gripper_guard(self, value) -> None:
+        if isinstance(value, str) and value == CHECKPOINT_GUARD:
+            value = self.cfg.slot_transformer.gripper_guard
+        guard = None if value is None or not any(value) else tuple(int(v) for v in value)
+        if guard is not None and (len(guard) != 2 or min(guard) < 0):
+            raise ValueError(f'gripper_guard must be (before, after) anchors >= 0, got {value}')
+        self._gripper_guard = guard
 
     # ----------------------------------------------------------------- state
     @property

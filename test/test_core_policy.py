@@ -165,7 +165,19 @@ def test_gripper_guard_reads_the_unsteered_plan_and_off_means_none(parts):
     assert guarded.all() or not guarded.any()
 
 
-def test_the_node_default_of_gripper_guard_mirrors_the_policy_default():
-    from rev_core.policy import GRIPPER_GUARD
-    from rev_ros.nodes.policy_config import GRIPPER_GUARD as NODE_DEFAULT, PolicyNodeConfig
-    assert NODE_DEFAULT == GRIPPER_GUARD and tuple(PolicyNodeConfig().gripper_guard) == GRIPPER_GUARD
+def test_gripper_guard_default_is_the_checkpoints_and_the_node_passes_it_through(parts):
+    import dataclasses
+
+    from rev_ros.nodes.policy_config import PolicyNodeConfig, gripper_guard_of
+    model, cfg, norm, _ = parts
+    assert RevPolicy(model, cfg, norm).gripper_guard == tuple(cfg.slot_transformer.gripper_guard) == (4, 3)
+    off = dataclasses.replace(cfg, slot_transformer=dataclasses.replace(cfg.slot_transformer, gripper_guard=[0, 0]))
+    pol = RevPolicy(model, off, norm)
+    assert pol.gripper_guard is None
+    pol.gripper_guard = (2, 1)  # PlannerThread.configure sets it live
+    assert pol.gripper_guard == (2, 1)
+    pol.gripper_guard = 'checkpoint'
+    assert pol.gripper_guard is None
+    assert gripper_guard_of(PolicyNodeConfig()) == 'checkpoint'
+    assert gripper_guard_of(PolicyNodeConfig(gripper_guard=[0, 0])) is None
+    assert gripper_guard_of(PolicyNodeConfig(gripper_guard=[4, 1])) == (4, 1)

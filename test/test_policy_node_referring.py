@@ -209,7 +209,7 @@ def test_5_live_parameters_and_frame_aliases(user):
     assert fake.set_param('ddim_steps', 5).successful
     bad = fake.set_param('gripper_guard', [3, 3, 3])
     assert not bad.successful and 'gripper_guard' in bad.reason
-    assert fake.set_param('gripper_guard', [0, 0]).successful and fake.set_param('gripper_guard', [3, 3]).successful
+    assert fake.set_param('gripper_guard', [0, 0]).successful and fake.set_param('gripper_guard', [4, 3]).successful
     t1 = time.monotonic()
     fake.point_pub.publish(make_point_stamped([0.3, 0.0, 0.2], frame_id='map'))
     assert fake.spin_until(lambda: fake.status_after(t1, "'map'") and fake.status_after(t1, 'frame_aliases'), 10.0)

@@ -4,3 +4,8 @@ encoder:
   image_size: 128
 train:
   steps: 6000
+# push closes its fingers at the first anchor, before any contact: there is no grasp for the
+# gripper guard to protect, and guarding that change pushed every via point from slot 1-3 to 4
+# (via SuR 76% against 87% without the guard, 100 held-out seeds; README).
+slot_transformer:
+  gripper_guard: [0, 0]

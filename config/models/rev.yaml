@@ -44,6 +44,7 @@ slot_transformer:
   ff_mult: 2
   dropout: 0.0
   slot_pe: sinusoidal  # or learned
+  gripper_guard: [4, 3]  # inference: slots TPP leaves free before / from a planned gripper change ([0, 0] = paper)
 diffusion:
   train_steps: 100
   ddim_steps: 10

@@ -5,7 +5,7 @@ policy_node:
     device: cpu
     ddim_steps: 0             # 0 = the checkpoint's default
     tpp_every: 0              # 0 = predict the temporal slot once per referring point
-    gripper_guard: [4, 3]     # no referring anchor in the 4 slots before / 3 from a planned gripper change ([0, 0] = the paper's TPP)
+    gripper_guard: []         # [] = the checkpoint's (slots kept free before / from a planned gripper change); [0, 0] = the paper's TPP
     interpolator: ldh         # ldh | linear | cubic | min_snap
     method: rev               # rev | none | guided | dp_concat (rev_core.methods.load_method; start-up only)
     control_rate_hz: 30.0

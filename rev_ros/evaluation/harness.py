@@ -37,7 +37,7 @@ METHODS = {
     'rev_tpp1': dict(method='rev', tpp_every=1),
     'rev_tpp2': dict(method='rev', tpp_every=2),
     'rev_tpp4': dict(method='rev', tpp_every=4),
-    'rev_unguarded': dict(method='rev', gripper_guard=None),  # the paper's TPP argmax (no gripper guard)
+    'rev_unguarded': dict(method='rev', gripper_guard=(0, 0)),  # the paper's TPP argmax (no gripper guard)
     'none': dict(method='none'),
     'guided': dict(method='guided'),
     'dp_concat': dict(method='dp_concat'),

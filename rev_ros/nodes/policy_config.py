@@ -9,8 +9,6 @@ from rev_msgs_py.geometry import transform_matrix
 from rev_ros.arm import robot
 from rev_ros.paths import checkpoint_path
 
-GRIPPER_GUARD = (4, 3)  # the default of rev_core.policy.GRIPPER_GUARD (kept torch-free here)
-
 
 @dataclass
 class PolicyNodeConfig:
@@ -22,7 +20,8 @@ class PolicyNodeConfig:
         ddim_steps: denoising steps at inference (0 = the checkpoint's default).
         tpp_every: re-run temporal-position prediction every n anchor steps (0 = once per point).
         gripper_guard: [before, after] anchors around a planned gripper change where no referring
-            anchor is placed (rev_core.policy.RevPolicy.gripper_guard); [0, 0] = the paper's TPP.
+            anchor is placed (rev_core.policy.RevPolicy.gripper_guard); [] = the checkpoint's
+            own (slot_transformer.gripper_guard), [0, 0] = the paper's TPP.
         interpolator: 'ldh' (the local diffusion head) or a baseline: linear, cubic, min_snap.
         method: 'rev' or a baseline of rev_core.methods.load_method (none, guided, dp_concat; the
             checkpoint must be of the matching kind); read at start-up.
@@ -62,7 +61,7 @@ class PolicyNodeConfig:
     device: str = 'cpu'
     ddim_steps: int = 0
     tpp_every: int = 0
-    gripper_guard: list = field(default_factory=lambda: list(GRIPPER_GUARD))
+    gripper_guard: list = field(default_factory=list)
     interpolator: str = 'ldh'
     method: str = 'rev'
     control_rate_hz: float = 30.0
@@ -116,7 +115,9 @@ INTERPOLATOR_NAMES = ('ldh', 'linear', 'cubic', 'min_snap')
 
 
 def gripper_guard_of(cfg: 'PolicyNodeConfig'):
-    """The RevPolicy gripper_guard of the parameter: (before, after), None for [0, 0]."""
+    """The RevPolicy gripper_guard of the parameter: 'checkpoint' for [], (before, after), None for [0, 0]."""
+    if not len(cfg.gripper_guard):
+        return 'checkpoint'
     guard = tuple(int(v) for v in cfg.gripper_guard)
     return guard if any(guard) else None
 
@@ -142,8 +143,8 @@ def check_config(cfg: 'PolicyNodeConfig') -> str:
     if cfg.ddim_steps < 0 or cfg.tpp_every < 0:
         return 'ddim_steps and tpp_every must be >= 0'
     guard = list(cfg.gripper_guard)
-    if len(guard) != 2 or not all(isinstance(v, int) and 0 <= v <= 100 for v in guard):
-        return f'gripper_guard must be [before, after] anchors in 0..100 ([0, 0] = off), got {guard}'
+    if guard and (len(guard) != 2 or not all(isinstance(v, int) and 0 <= v <= 100 for v in guard)):
+        return f'gripper_guard must be [], or [before, after] anchors in 0..100 ([0, 0] = off), got {guard}'
     if not all(isinstance(a, str) and a for a in cfg.frame_aliases):
         return f'frame_aliases must be frame names, got {list(cfg.frame_aliases)}'
     try:
