@@ -140,7 +140,8 @@ def test_1_waits_ready_until_a_point_starts_the_episode(user):
     t0 = time.monotonic()
     fake.point_pub.publish(make_point_stamped(point))
     assert fake.spin_until(lambda: fake.targets_since(t0) >= 10, 20.0), 'a point in ready did not start'
-    assert fake.anchors_through(point, t0)
+    # the first targets hold the arm while the first plan (model warm-up) runs; then it arrives
+    assert fake.spin_until(lambda: fake.anchors_through(point, t0), 20.0), 'the first plan missed the point'
 
 
 def test_2_new_point_is_spliced_in_without_a_jump(user):
