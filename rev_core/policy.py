@@ -19,7 +19,8 @@ Several referring points, in order (beyond the paper, which takes one per episod
     slots       k1   <    k2   <    k3           each k_j > i (after the executed history)
     GDH mask    translation of anchors k1, k2, k3 fixed to p1, p2, p3 (rotation, gripper free)
 
-TPP assigns the slots one point at a time: k1 = argmax over slots i < k <= N1 - m, then
+TPP assigns the slots one point at a time (skipping the slots `gripper_guard` keeps free
+around the gripper changes of an unsteered plan, unless none is left): k1 = argmax over slots i < k <= N1 - m, then
 k_j = argmax over k_{j-1} < k <= N1 - 1 - (m - j) (room is kept for the later points; with
 more points than free slots the last ones stay unassigned, k = None, and do not steer). A point
 whose anchor has entered the history (k_j <= i, its segment has been commanded) is *reached*:
@@ -381,14 +382,7 @@ class RevPolicy:
         history followed by an unsteered global plan (one extra GDH sample per TPP call)."""
         if self.gripper_guard is None:
             return np.zeros(self.n1, dtype=bool)
-        known, mask = self._padded_history(), gdh_mask(self.i, self.n1)
-        m = self._tensor(mask)[None].bool()
-
-        def denoise(z, t):
-            return self.model.gdh(z, m, t, feat)
-        z = ddim_sample(denoise, self.model.schedule, self._tensor(self.norm.normalize(known))[None],
-                        m, self.ddim_steps, self.generator, noise_scale=self.noise_scale)
-        plan = self._to_physical(z[0], known, mask)
+        plan = self._sample_anchors(feat, self._padded_history(), gdh_mask(self.i, self.n1))
         return guarded_slots(plan[:, A.GRIPPER], *self.gripper_guard)
 
     def _gdh_known(self) -> tuple[np.ndarray, np.ndarray]:
@@ -401,7 +395,10 @@ class RevPolicy:
         return known, mask
 
     def _predict_anchors(self, feat) -> np.ndarray:
-        known, mask = self._gdh_known()
+        return self._sample_anchors(feat, *self._gdh_known())
+
+    def _sample_anchors(self, feat, known: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """(N1, 8) physical anchors from the GDH, `known` (N1, 8) inpainted where `mask` is set."""
         m = self._tensor(mask)[None].bool()
 
         def denoise(z, t):
