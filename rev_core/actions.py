@@ -92,6 +92,19 @@ def binarize_gripper(g: np.ndarray) -> np.ndarray:
     return (np.asarray(g, dtype=np.float64) > GRIPPER_THRESHOLD).astype(np.float64)
 
 
+def gripper_change_indices(gripper) -> np.ndarray:
+    """Indices t where the binary gripper (threshold 0.5) differs from t - 1: a grasp or a release.
+
+    Args:
+        gripper: (N,) gripper values (1 = closed).
+
+    Returns:
+        (C,) int indices in 1 .. N - 1.
+    """
+    g = np.asarray(gripper, dtype=np.float64).ravel() > GRIPPER_THRESHOLD
+    return np.flatnonzero(g[1:] != g[:-1]) + 1
+
+
 def make_action(tcp: np.ndarray, gripper: np.ndarray) -> np.ndarray:
     """Stack poses and gripper into actions.
 

@@ -69,9 +69,8 @@ def guarded_slots(gripper, before: int, after: int) -> np.ndarray:
     Returns:
         (N1,) bool.
     """
-    g = np.asarray(gripper, dtype=float).ravel()
-    out = np.zeros(g.size, dtype=bool)
-    for t in np.flatnonzero(np.abs(np.diff(g)) > 0.5) + 1:
+    out = np.zeros(np.size(gripper), dtype=bool)
+    for t in A.gripper_change_indices(gripper):
         out[max(t - before, 0): t + after] = True
     return out
 

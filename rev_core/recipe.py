@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rev_core.actions import GRIPPER, TRANS
+from rev_core.actions import GRIPPER, TRANS, gripper_change_indices
 from rev_core.config import RecipeConfig
 
 
@@ -87,8 +87,7 @@ def perturb_point(rng: np.random.Generator, p: np.ndarray, cfg: RecipeConfig) ->
 
 def gripper_changes(fine: np.ndarray) -> np.ndarray:
     """Fine indices t where the binary gripper differs from t - 1 (a grasp or a release)."""
-    g = np.asarray(fine)[:, GRIPPER] > 0.5
-    return np.flatnonzero(g[1:] != g[:-1]) + 1
+    return gripper_change_indices(np.asarray(fine)[:, GRIPPER])
 
 
 def guarded_windows(fine: np.ndarray, i: int, n1: int, n2: int, half_window: int, guard: int) -> dict:

@@ -327,8 +327,9 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
          'exit_codes', 'problems' (of the processes that were not killed)}.
     """
     ns = fresh_namespace(f'kill_{victim}')
-    procs = {n: launch(n, ns, log_dir, SIM_CLOCK if n == 'sim_bridge_node' else ())
-             for n in ('sim_bridge_node', 'ik_node')}
+    def start(name):
+        return launch(name, ns, log_dir, SIM_CLOCK if name == 'sim_bridge_node' else ())
+    procs = {n: start(n) for n in ('sim_bridge_node', 'ik_node')}
     driver = Driver(ns)
     quat = _home_quaternion()
     kin = PiperKinematics()
@@ -360,7 +361,7 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
                             else _rest_time(driver.rec.states, driver.rec.state_stamps, t_kill))
         t_restart = time.monotonic()
         if victim in procs:
-            procs[victim] = launch(victim, ns, log_dir, SIM_CLOCK if victim == 'sim_bridge_node' else ())
+            procs[victim] = start(victim)
         driver.wait_for(lambda: any(t > t_restart for t, _c in driver.rec.commands)
                         and any(t > t_restart for t, *_ in driver.rec.states), STARTUP_S,
                         poke=lambda: send(0.0))

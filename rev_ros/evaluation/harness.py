@@ -99,8 +99,7 @@ def slot_record(policy) -> tuple[list, list]:
     inner = getattr(policy, 'policy', policy)  # WithheldPointPolicy wraps one
     if not hasattr(inner, 'ks') or not getattr(inner, '_history', None):
         return [], []
-    grip = np.asarray(inner.history)[:, A.GRIPPER]
-    changes = (np.flatnonzero(np.abs(np.diff(grip)) > 0.5) + 1).tolist()
+    changes = A.gripper_change_indices(np.asarray(inner.history)[:, A.GRIPPER])
     return [None if k is None else int(k) for k in inner.ks], [int(c) for c in changes]
 
 
