@@ -62,7 +62,7 @@ def test_policy_node_survives_fuzzing_in_the_full_stack(tmp_path):
     print('policy_node under fuzzing:', {k: result[k] for k in ('targets', 'bad_targets', 'states_seen')},
           result['commands'])
     assert result['targets'] > 100, 'the target stream should keep flowing'
-    assert result['bad_targets'] == 0
+    assert result['bad_targets'] == 0, result['bad_target_examples']
     commands = result['commands']
     assert commands['messages'] > 1000
     assert {k: commands[k] for k in VIOLATION_KEYS} == {k: 0 for k in VIOLATION_KEYS}, commands

@@ -24,7 +24,8 @@ def test_kill_9_mid_motion(tmp_path, victim):
     if victim == 'sim_reset':  # the arm teleported home while ik_node held elsewhere
         assert 'reset to task' in result['reset_reply'] and 'ramping the command' in result['resync_status']
     elif victim != 'sim_bridge_node':
-        assert result['rest_s'] is not None and result['rest_s'] <= REST_WITHIN_S, result['rest_s']
+        assert result['rest_s'] is not None and result['rest_s'] <= REST_WITHIN_S, (
+            {k: result.get(k) for k in ('rest_s', 'command_rest_s', 'driver_lag_s')})
     if victim == 'ik_node':
         assert result['restart_jump_rad'] < 0.01, 'a restarted ik_node must start where the arm is'
     assert result['recovered'], f'tcp {1000 * result["tracking_error_m"]:.1f} mm off the circle'

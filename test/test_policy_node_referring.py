@@ -232,6 +232,21 @@ def test_6_wrong_size_image_is_rejected(user):
     assert fake.spin_until(lambda: fake.status_after(t0, 'expected 128x128'), 10.0)
 
 
+def test_6_a_long_path_is_rejected_and_the_points_stay(user):
+    """A 5,000-pose path is refused by its size, unread; 17 poses by their count (max_path_points
+    16). The point list in force does not change."""
+    _proc, fake = user
+    before = _values(fake).get('referring_points')
+    t0 = time.monotonic()
+    fake.publish_path(np.tile([0.28, 0.05, 0.2], (5000, 1)))
+    assert fake.spin_until(lambda: fake.status_after(t0, 'bytes, more than max_path_points (16) poses'), 10.0)
+    t1 = time.monotonic()
+    fake.publish_path(np.tile([0.28, 0.05, 0.2], (17, 1)))
+    assert fake.spin_until(lambda: fake.status_after(t1, '17 poses, more than max_path_points (16)'), 10.0)
+    fake.spin_for(0.5)
+    assert _values(fake).get('referring_points') == before
+
+
 def test_7_arm_side_gone_holds_and_a_jump_restarts(user):
     proc, fake = user
     point = np.array([0.24, 0.0, 0.22])

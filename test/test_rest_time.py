@@ -22,3 +22,15 @@ def test_rest_is_none_while_the_arm_still_moves_and_zero_when_it_never_did():
     assert _rest_time(moving, stamps, t_kill=0.05) is None
     still = _states(stamps, [0.0] * 4)
     assert _rest_time(still, stamps, t_kill=0.05) == 0.0
+
+
+def test_command_rest_is_timed_by_the_commands_own_stamps():
+    """ik_node's side of the same measure: the last moving command, by its stamp, after the kill
+    (received late or not)."""
+    from rev_ros.bench._fault_scenarios import _command_rest_time
+    q = [np.full(7, v) for v in (0.0, 0.01, 0.02, 0.025, 0.025, 0.025)]  # 2 rad/s, braking, rest
+    stamps = [10.000, 10.005, 10.010, 10.015, 10.020, 10.025]
+    commands = [(99.0, c) for c in q]  # all taken at once, long after
+    assert abs(_command_rest_time(commands, stamps, t_kill_wall=10.004) - 0.011) < 1e-9
+    assert _command_rest_time(commands, stamps, t_kill_wall=10.016) == 0.0
+    assert _command_rest_time(commands, stamps, t_kill_wall=11.0) is None

@@ -98,6 +98,23 @@ def test_bogus_joint_states_while_holding_never_move_the_command(kin):
     np.testing.assert_allclose(qs, np.tile(robot.HOME_Q, (len(qs), 1)), atol=1e-12)
 
 
+def test_a_starved_receiver_does_not_open_the_gate(kin):
+    """After a 1 s gap in the stream (a node starved of the CPU), one state 0.5 rad away is still
+    rejected: the speed bound's time allowance is capped. A real arm that did move there is taken
+    once it is confirmed by agreeing states."""
+    from rev_ros.arm.joint_gate import JointStateGate
+    gate = JointStateGate(kin.lower, kin.upper, robot.ARM_MAX_VELOCITY)
+    for k in range(10):
+        gate.check(robot.HOME_Q, k * DT)
+    assert gate.q_ref is not None
+    t = 10 * DT + 1.0
+    off = robot.HOME_Q + np.array([0.5, 0, 0, 0, 0, 0])
+    assert not gate.check(off, t).accepted
+    assert gate.check(robot.HOME_Q + 0.1, t + DT).accepted  # within the capped allowance
+    verdicts = [gate.check(off, t + (2 + k) * DT) for k in range(5)]
+    assert [v.accepted for v in verdicts] == [False] * 4 + [True] and verdicts[-1].jumped
+
+
 def test_confirmed_jump_ramps_within_limits(kin):
     """A simulator reset teleports the arm: the command ramps there, it does not jump."""
     start = robot.HOME_Q + np.array([0.6, -0.3, 0.4, 0.5, -0.4, 0.8])

@@ -18,6 +18,7 @@ policy_node:
     camera_width: 128         # images of another size are rejected (0 = any)
     camera_height: 128
     retarget_m: 0.05          # a point moved by at most this keeps its slot k (moving point)
+    max_path_points: 16       # a referring_path with more poses is rejected (unread when its size tells)
     min_replan_interval_s: 0.25
     time_scale_referring: true
     referring_max_speed_mps: 0.15

@@ -3,7 +3,11 @@
 A measured state (6,) rad is accepted when it is finite, inside the joint limits (plus a small
 tolerance) and reachable from the last accepted state at the URDF joint speeds::
 
-    |q - q_ref| <= max_velocity * (t - t_ref) + jump_tolerance_rad      (every joint)
+    |q - q_ref| <= max_velocity * min(t - t_ref, max_gap_s) + jump_tolerance_rad   (every joint)
+
+The time allowance is capped at `max_gap_s`: a receiver starved of the CPU for a while (or a
+stream that paused) does not open the gate wide for whatever arrives next. A real arm that did
+move that far in the gap is taken once it is confirmed, as below.
 
 A state that breaks only the last rule is a candidate discontinuity (a simulator reset, a
 teleport, a driver restart). It becomes the new reference only once `confirm_count` states in a
@@ -49,16 +53,19 @@ class JointStateGate:
         jump_tolerance_rad: allowance on top of the speed bound (noise, clock jitter).
         confirm_count: consecutive agreeing states that confirm a discontinuity.
         confirm_s: shortest time span those states must cover, s.
+        max_gap_s: longest time allowance of the speed bound, s (see the module docstring).
     """
 
     def __init__(self, lower, upper, max_velocity, limit_tolerance_rad: float = 0.05,
-                 jump_tolerance_rad: float = 0.05, confirm_count: int = 5, confirm_s: float = 0.02):
+                 jump_tolerance_rad: float = 0.05, confirm_count: int = 5, confirm_s: float = 0.02,
+                 max_gap_s: float = 0.1):
         self.lower = np.asarray(lower, float) - limit_tolerance_rad
         self.upper = np.asarray(upper, float) + limit_tolerance_rad
         self.max_velocity = np.asarray(max_velocity, float)
         self.jump_tolerance = float(jump_tolerance_rad)
         self.confirm_count = int(confirm_count)
         self.confirm_s = float(confirm_s)
+        self.max_gap_s = float(max_gap_s)
         self.reset()
 
     def reset(self) -> None:
@@ -68,7 +75,7 @@ class JointStateGate:
         self._candidate = []  # [(t, q)] agreeing states that jumped away from the reference
 
     def _plausible(self, q, t, q_from, t_from) -> bool:
-        reach = self.max_velocity * max(t - t_from, 0.0) + self.jump_tolerance
+        reach = self.max_velocity * min(max(t - t_from, 0.0), self.max_gap_s) + self.jump_tolerance
         return bool(np.all(np.abs(q - q_from) <= reach))
 
     def check(self, q, now_s: float) -> GateVerdict:

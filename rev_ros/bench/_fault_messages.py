@@ -4,6 +4,8 @@ Each generator is `make(rng) -> (kind, message)`; about one message in four is v
 are what an attacker (or a broken driver) sends: NaN/inf, magnitudes that overflow (1e30 joints,
 1e200 quaternions), wrong frames, names and lengths, out-of-workspace and out-of-limit values.
 """
+import functools
+
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
@@ -219,13 +221,29 @@ def referring_point(rng, valid_point) -> tuple:
 HOSTILE_PATHS = ('nan_pose', 'empty', 'long', 'unknown_frame', 'mixed_frames', 'huge')
 
 
+LONG_PATH_POSES = 5000
+
+
 def referring_path(rng, valid_point) -> tuple:
     """(kind, nav_msgs/Path) for referring_path: valid = two points near `valid_point`."""
-    from nav_msgs.msg import Path
     count, kind = 2, 'valid'
     if rng.random() >= VALID_SHARE:
         kind = HOSTILE_PATHS[rng.integers(len(HOSTILE_PATHS))]
-        count = {'empty': 0, 'long': 5000}.get(kind, 3)
+        count = {'empty': 0, 'long': LONG_PATH_POSES}.get(kind, 3)
+    if kind == 'long':  # serialised once: building 5,000 poses in Python costs ~150 ms a message
+        return kind, _long_path(tuple(float(v) for v in valid_point))
+    return kind, _path(kind, count, valid_point)
+
+
+@functools.lru_cache(maxsize=4)
+def _long_path(valid_point: tuple) -> bytes:
+    """The long path as serialised CDR bytes (rclpy publishers take those as they are)."""
+    from rclpy.serialization import serialize_message
+    return serialize_message(_path('long', LONG_PATH_POSES, valid_point))
+
+
+def _path(kind: str, count: int, valid_point):
+    from nav_msgs.msg import Path
     msg = Path()
     msg.header.frame_id = 'map_of_nowhere' if kind == 'unknown_frame' else robot.BASE_FRAME
     for i in range(count):
@@ -239,4 +257,4 @@ def referring_path(rng, valid_point) -> tuple:
         pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in p)
         pose.pose.orientation.w = 1.0
         msg.poses.append(pose)
-    return kind, msg
+    return msg

@@ -102,6 +102,7 @@ class Recorded:
     """What the driver received: (receive time s, values) per stream."""
 
     commands: list = field(default_factory=list)   # joint_ctrl_single positions (7,)
+    command_stamps: list = field(default_factory=list)  # header stamp of each command, s (ik_node's clock)
     states: list = field(default_factory=list)     # sim joint_states: (t, q (6,), qd (6,), gripper)
     state_stamps: list = field(default_factory=list)  # header stamp of each state, s (sim time with publish_clock)
     statuses: list = field(default_factory=list)   # ik_status: (t, status code, message)
@@ -142,6 +143,7 @@ class Driver:
     def _on_command(self, msg: JointState) -> None:
         pos = np.asarray(msg.position, float)
         self.rec.commands.append((time.monotonic(), pos))
+        self.rec.command_stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
         if self.loopback and pos.size == 7 and np.all(np.isfinite(pos)):
             self.q, self.gripper_m = pos[:6].copy(), float(pos[6])
             self.publish_state()
@@ -172,6 +174,27 @@ class Driver:
                 every(now - start)
                 next_call += period
             self.executor.spin_once(timeout_sec=0.001)
+
+    def lag_s(self) -> float | None:
+        """How far behind the recorder is: now minus the stamp of the newest command taken, s
+        (ik_node stamps with the system clock; None before the first command)."""
+        stamps = self.rec.command_stamps
+        return time.time() - stamps[-1] if stamps else None
+
+    def catch_up(self, max_s: float, every=None, lag_s: float = 0.02, period: float = 1 / 30) -> float | None:
+        """Spin (calling every(t) each `period` s) until the recorder has taken what the nodes
+        published up to `lag_s` ago, or for at most `max_s`; returns the lag left, s.
+
+        A starved driver takes messages late, so the receive times it records lag the nodes.
+        """
+        start = time.monotonic()
+        next_call = start
+        while (lag := self.lag_s()) is not None and lag > lag_s and (now := time.monotonic()) < start + max_s:
+            if every is not None and now >= next_call:
+                every(now - start)
+                next_call += period
+            self.executor.spin_once(timeout_sec=0.001)
+        return self.lag_s()
 
     def wait_for(self, condition, timeout_s: float, procs=(), poke=None) -> bool:
         """Spin until condition() holds (True) or timeout / a process exits (False)."""

@@ -152,7 +152,8 @@ def fuzz_policy_node(n_per_topic: int, seed: int, log_dir, seconds: float = 12.0
         bad = ~np.all(np.isfinite(xyz), axis=1) | np.any((xyz < lo - 0.05) | (xyz > hi + 0.05), axis=1)
         result = {'sent': sent, 'started': bool(started), 'alive': alive,
                   'commands': command_violations([c for _, c in driver.rec.commands], RATE_HZ),
-                  'targets': len(xyz), 'bad_targets': int(np.sum(bad)), 'states_seen': sorted(set(states) - {None})}
+                  'targets': len(xyz), 'bad_targets': int(np.sum(bad)),
+                  'bad_target_examples': xyz[bad][:5].round(3).tolist(), 'states_seen': sorted(set(states) - {None})}
     finally:
         stopped = _finish(procs, driver)
     return {**result, **stopped}
@@ -313,6 +314,25 @@ def _rest_time(states, stamps, t_kill: float):
     return float(max((moving[-1] if moving else before[-1]) - before[-1], 0.0))
 
 
+def _command_rest_time(commands, stamps, t_kill_wall: float, rate_hz: float = RATE_HZ):
+    """System-clock seconds from t_kill_wall until ik_node's command is at rest for good (the
+    finite-difference speed of every joint below REST_SPEED_RAD_S), from the commands' own
+    stamps; None without commands after the kill. Tells a slow ik_node from a slow arm.
+
+    Args:
+        commands: driver.rec.commands, (receive time s, (7,) positions) each.
+        stamps: their header stamps, s (ik_node's system clock).
+        t_kill_wall: time.time() of the kill, s.
+    """
+    q = np.asarray([c[:6] for _t, c in commands], float).reshape(-1, 6)
+    st = np.asarray(stamps, float)
+    if len(q) < 2 or not np.any(st > t_kill_wall):
+        return None
+    speed = np.max(np.abs(np.diff(q, axis=0)), axis=1) * rate_hz
+    moving = np.flatnonzero((speed >= REST_SPEED_RAD_S) & (st[1:] > t_kill_wall))
+    return float(st[moving[-1] + 1] - t_kill_wall) if len(moving) else 0.0
+
+
 def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float = 1.5) -> dict:
     """sim_bridge_node + ik_node tracking a circle; SIGKILL `victim` mid-motion, then restart it.
 
@@ -324,6 +344,8 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
          'commands': command_violations of each ik_node process's stream (worst of the two),
          'restart_jump_rad': first command of a restarted ik_node minus the measured joints,
          'recovered': the arm tracks the circle again (tcp within 2 cm), 'tracking_error_m',
+         'driver_lag_s': how far the recorder lagged the nodes at the kill,
+         'command_rest_s': system-clock s until ik_node's command was at rest (see _command_rest_time),
          'exit_codes', 'problems' (of the processes that were not killed)}.
     """
     ns = fresh_namespace(f'kill_{victim}')
@@ -346,7 +368,9 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
         driver.spin_for(track_s, every=send)
         if victim == 'sim_reset':
             driver.spin_for(0.8)  # the stream stopped: brake and hold, then teleport the arm home
-        t_kill = time.monotonic()
+        # the kill's place in the record: what the nodes published until now must be taken first
+        result['driver_lag_s'] = driver.catch_up(2.0, every=None if victim == 'sim_reset' else send)
+        t_kill, t_kill_wall = time.monotonic(), time.time()
         if victim in procs:
             procs[victim].kill()
             driver.spin_for(after_s, every=send)
@@ -359,6 +383,7 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
             driver.spin_for(after_s)
         result['rest_s'] = (None if victim in ('sim_bridge_node', 'sim_reset')
                             else _rest_time(driver.rec.states, driver.rec.state_stamps, t_kill))
+        result['command_rest_s'] = _command_rest_time(driver.rec.commands, driver.rec.command_stamps, t_kill_wall)
         t_restart = time.monotonic()
         if victim in procs:
             procs[victim] = start(victim)

@@ -39,6 +39,8 @@ class PolicyNodeConfig:
         camera_height: expected image height, px (0 = any).
         retarget_m: a point list moved by at most this per point keeps its slots (a moving
             point); a larger move is a new list.
+        max_path_points: a referring_path with more poses is rejected, unread when its size
+            already says so (a 5,000-pose path costs the node ~50 ms to deserialise).
         min_replan_interval_s: at most one re-plan for new points in this many s (bursts are
             coalesced, the latest wins).
         time_scale_referring: slow the segments at a referring anchor down to the limits so
@@ -74,6 +76,7 @@ class PolicyNodeConfig:
     camera_width: int = 128
     camera_height: int = 128
     retarget_m: float = 0.05
+    max_path_points: int = 16
     min_replan_interval_s: float = 0.25
     time_scale_referring: bool = True
     referring_max_speed_mps: float = 0.15
@@ -102,7 +105,7 @@ SHOULDER = np.array([0.0, 0.0, 0.123])  # joint2 axis height above base_link (m)
 # Parameters that can change while the node runs (`ros2 param set`); every other one is
 # read-only (topics, rates, checkpoint, device: a change needs a restart).
 LIVE = ('ddim_steps', 'tpp_every', 'gripper_guard', 'interpolator', 'camera_timeout_s', 'step_budget_ms',
-        'joint_state_timeout_s', 'arm_jump_m', 'retarget_m', 'min_replan_interval_s',
+        'joint_state_timeout_s', 'arm_jump_m', 'retarget_m', 'max_path_points', 'min_replan_interval_s',
         'time_scale_referring', 'referring_max_speed_mps', 'referring_dwell', 'frame_aliases',
         'extra_frames', 'extra_frame_poses', 'workspace_min', 'workspace_max', 'max_reach_m')
 RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1.0, 1000.0),
@@ -110,7 +113,7 @@ RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1
           'joint_state_timeout_s': (0.01, 60.0), 'arm_jump_m': (0.001, 10.0), 'retarget_m': (0.0, 1.0),
           'min_replan_interval_s': (0.0, 10.0), 'referring_max_speed_mps': (0.01, 2.0),
           'referring_dwell': (0, 100), 'max_reach_m': (0.05, 2.0), 'camera_width': (0, 100000),
-          'camera_height': (0, 100000)}
+          'camera_height': (0, 100000), 'max_path_points': (1, 1000)}
 INTERPOLATOR_NAMES = ('ldh', 'linear', 'cubic', 'min_snap')
 
 

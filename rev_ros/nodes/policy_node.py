@@ -68,6 +68,9 @@ class LiveObservation:
 READY_HINT = 'call rev/reset or publish a referring point to start'
 
 
+PATH_BYTES_PER_POSE = 256  # a serialised PoseStamped is ~80 bytes plus its frame_id
+
+
 class PolicyNode(Node):
     """Thin adapter: topics <-> PolicyController (rev_core.RevPolicy) through a PlannerThread."""
 
@@ -164,7 +167,7 @@ class PolicyNode(Node):
         self.create_subscription(Image, cfg.image_topic, self._on_image, qos.SENSOR_DATA)
         self.create_subscription(JointState, cfg.joint_states_topic, self._on_joint_state, qos.STATE)
         self.create_subscription(PointStamped, cfg.referring_point_topic, self._on_point, qos.COMMANDS)
-        self.create_subscription(Path, cfg.referring_path_topic, self._on_path, qos.COMMANDS)
+        self.create_subscription(Path, cfg.referring_path_topic, self._on_path_bytes, qos.COMMANDS, raw=True)
         self.depth_input = None  # depth + camera_info only for checkpoints that observe point clouds
         if getattr(getattr(self.controller.policy, 'cfg', None), 'encoder', None) is not None \
                 and self.controller.policy.cfg.encoder.type == 'points':
@@ -223,7 +226,31 @@ class PolicyNode(Node):
         if point is not None:
             self._set_points([point])
 
+    def _on_path_bytes(self, raw: bytes):
+        """A referring path as CDR bytes: sized up before it becomes Python objects."""
+        from rclpy.serialization import deserialize_message
+        limit = PATH_BYTES_PER_POSE * (self.cfg.max_path_points + 1)
+        if len(raw) > limit:
+            self._reject_path(f'referring path rejected: {len(raw)} bytes, more than max_path_points '
+                              f'({self.cfg.max_path_points}) poses can take')
+            return
+        try:
+            msg = deserialize_message(raw, Path)
+        except Exception as err:  # noqa: BLE001 - a malformed serialisation is bad input, not a crash
+            self._reject_path(f'referring path rejected: not a nav_msgs/Path ({err})')
+            return
+        self._on_path(msg)
+
+    def _reject_path(self, text: str):
+        self.rejected = (time.monotonic(), None, text)
+        self._warn(text, key='invalid_path')
+        self._publish_markers()
+
     def _on_path(self, msg: Path):
+        if len(msg.poses) > self.cfg.max_path_points:
+            self._reject_path(f'referring path rejected: {len(msg.poses)} poses, more than max_path_points '
+                              f'({self.cfg.max_path_points})')
+            return
         points = []
         for n, pose in enumerate(msg.poses):
             stamped = PointStamped(header=pose.header if pose.header.frame_id else msg.header)
