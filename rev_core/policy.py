@@ -143,8 +143,8 @@ class RevPolicy:
         num_threads: torch intra-op threads set on construction (None leaves torch's
             setting alone). Default 1: batch-1 steps are many small ops, and on a busy 2-core
             machine 2 threads gave p99 step times of seconds against ~35 ms with 1.
-        retarget_m: a point list moved by at most this much per point (m) keeps its slots and
-            the history (a moving point); a larger move is a new list.
+        retarget_m: a point list moved by at most this much per point (m) since the last call
+            keeps its slots and the history (a moving point); a larger move is a new list.
         noise_scale: temperature of the sampler's initial noise (1 = as trained; see
             `rev_core.diffusion.ddim_sample`).
         gripper_guard: (before, after) anchors: TPP places no referring anchor in the `before`
@@ -176,6 +176,7 @@ class RevPolicy:
         self.noise_scale = float(noise_scale)
         self.gripper_guard = gripper_guard
         self.points: list[np.ndarray] = []   # referring points in order, m
+        self._given: list[np.ndarray] = []   # the points as last given (a reached one moves on here)
         self.ks: list[int | None] = []       # their slots (None = not assigned)
         self._history: list[np.ndarray] = []
         self._restart, self._tpp_pending, self._steps = False, False, 0
@@ -261,15 +262,19 @@ class RevPolicy:
         """Replace the referring points (M, 3) in order, m in base_link; None or [] clears.
 
         Returns what happened: 'cleared', 'retargeted' (the same list moved by at most
-        `retarget_m` per point: slots and history kept, the constraints follow the points),
+        `retarget_m` per point since the last call: slots and history kept, the constraints
+        follow the points; a reached point stays where it was hit, but its later moves are
+        still measured from where it was last given, so a tracked point that drifts on after
+        it was passed restarts nothing),
         or 'new' (history restarts from the pose observed at the next step, TPP re-runs).
         """
         pts = [] if points is None else [np.asarray(p, dtype=np.float64).reshape(3) for p in points]
+        given, self._given = self._given, pts
         if not pts:
             self.points, self.ks, self._tpp_pending = [], [], False
             return 'cleared'
-        if len(pts) == len(self.points) and all(
-                np.linalg.norm(p - q) <= self.retarget_m for p, q in zip(pts, self.points)):
+        if len(pts) == len(self.points) == len(given) and all(
+                np.linalg.norm(p - q) <= self.retarget_m for p, q in zip(pts, given)):
             self.points = [q if self.reached(j) else p for j, (p, q) in enumerate(zip(pts, self.points))]
             return 'retargeted'
         self.points, self.ks = pts, [None] * len(pts)

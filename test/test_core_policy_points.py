@@ -76,6 +76,22 @@ def test_big_jump_is_a_new_point_and_reached_points_ignore_moves(parts):
     assert pol.set_referring_points(None) == 'cleared' and pol.k is None
 
 
+def test_a_reached_point_that_keeps_moving_restarts_nothing(parts):
+    """A tracked point drifting on after it was passed (1 cm per step, 12 cm in all): every move
+    is small, so the list stays the same; only its latest position is compared."""
+    pol, demo = _policy(parts)
+    pol.set_referring_points(POINTS[:1])
+    while not pol.reached(0):
+        pol.step(_obs(pol, demo))
+    history = len(pol.history)
+    for n in range(1, 13):
+        assert pol.set_referring_points([POINTS[0] + [0.0, 0.01 * n, 0.0]]) == 'retargeted', n
+    np.testing.assert_array_equal(pol.points[0], POINTS[0])
+    if not pol.done:
+        pol.step(_obs(pol, demo))
+        assert len(pol.history) == history + 1
+
+
 def test_two_and_three_point_settings_are_in_approach_order():
     from sim_bridge.referring_points import SceneFacts, make_setting, moving_point
     from sim_bridge.tasks import load_task

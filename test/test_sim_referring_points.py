@@ -92,13 +92,14 @@ def scene_settings():
     world.close()
 
 
-def test_ood_points_of_200_seeds_are_ik_reachable_at_the_stated_distance(scene_settings):
+def test_ood_points_of_the_held_out_seeds_are_ik_reachable_at_the_stated_distance(scene_settings):
+    """The 100 held-out seeds of every README table (10000-10099)."""
     from rev_ros.arm.kinematics import PiperKinematics
     from rev_ros.evaluation.settings import task_orientations
     from sim_bridge.referring_points import OOD_OFFSETS_M, ood_point
     task, world, settings = scene_settings
     kin = PiperKinematics()
-    for seed in range(200):
+    for seed in range(10000, 10100):
         world.reset(seed)
         facts = settings.facts(world, seed)
         centre = via_centroid(task, facts.tcp_pose7[:3], facts.object_position)
@@ -111,7 +112,7 @@ def test_ood_points_of_200_seeds_are_ik_reachable_at_the_stated_distance(scene_s
                 res = settings.solver.solve(p, quat, world.state().q6)
                 assert kin.within_limits(res.q, tol=1e-6)
                 assert np.linalg.norm(kin.fk(res.q).position - p) < 1e-3, (seed, d)
-        if seed < 3:
+        if seed < 10003:
             assert np.array_equal(ood_point(facts, 0.3), ood_point(settings.facts(world, seed), 0.3))
 
 

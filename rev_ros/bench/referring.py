@@ -14,7 +14,8 @@ the one before, so every one is a *new* point), `--per-episode` per episode (the
   published `--settle` s after the policy reports the point passed (its anchor target
   streamed); the commanded closest approach and the rev/ik_status words are kept per point,
 
-and counts `stale_target_stopping` reports of rev/ik_status. Targets (issue 12, idle machine):
+and counts stale stops: each time rev/ik_status turns to `stale_target_stopping` (ik_node
+braking for want of targets; the holding reports after it are not counted). Targets (issue 12, idle machine):
 anchors p95 <= 100 ms, gap <= 50 ms, executed within 5 cm in >= 98% and 1 cm in >= 90%.
 """
 import json
@@ -69,10 +70,11 @@ class _Probe:
         from rev_msgs_py import qos, topics
         from rev_msgs_py.status import status_values
         self.node = Node('rev_bench_referring')
-        self.targets, self.anchors, self.tcp, self.stale, self.ik = [], [], [], [], []
+        self.targets, self.anchors, self.tcp, self.ik = [], [], [], []
         self.target_stamps = []  # header stamps of the targets (policy_node's clock at publishing)
         self.policy, self.task = {}, {}
         self._values = status_values
+        self.ik_codes = []  # (arrival time, rev/ik_status code)
         n = self.node
         n.create_subscription(PoseStamped, topics.TARGET_POSE, self._on_target, qos.COMMANDS)
         n.create_subscription(PathMsg, topics.ANCHORS, self._on_anchors, qos.LATCHED)
@@ -100,8 +102,22 @@ class _Probe:
 
     def _on_ik(self, m):
         self.ik.append((time.monotonic(), m.message))
-        if 'stale' in m.message:
-            self.stale.append(time.monotonic())
+        self.ik_codes.append((time.monotonic(), self._values(m).get('status', '')))
+
+
+def stale_stop_times(codes) -> list:
+    """Arrival times at which rev/ik_status turned to stale_target_stopping: one per stale stop
+    (the braking reports after it and the 'target stream stale' holding ones are not counted).
+
+    Args:
+        codes: [(arrival time s, status code)] in arrival order.
+    """
+    times, previous = [], ''
+    for t, code in codes:
+        if code == 'stale_target_stopping' and previous != code:
+            times.append(t)
+        previous = code
+    return times
 
 
 def _spin(executor, seconds=0.0, until=None, timeout=None):
@@ -143,7 +159,7 @@ def _measure_point(probe, point, t_pub, t_end) -> dict:
     out['max_gap_ms'] = float(1000 * np.max(np.diff(times))) if len(times) > 1 else None
     tcp = np.array([p for t, p in probe.tcp if t_pub <= t <= t_end])
     out['closest_cm'] = float(100 * np.min(np.linalg.norm(tcp - point, axis=1))) if len(tcp) else None
-    out['stale_stops'] = sum(1 for t in probe.stale if t_pub <= t <= t_end)
+    out['stale_stops'] = sum(1 for t in stale_stop_times(probe.ik_codes) if t_pub <= t <= t_end)
     cmd = np.array([p for _, p in targets])
     out['commanded_closest_cm'] = float(100 * np.min(np.linalg.norm(cmd - point, axis=1))) if len(cmd) else None
     out['ik_statuses'] = sorted({text for t, text in probe.ik if t_pub <= t <= t_end})
