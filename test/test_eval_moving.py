@@ -44,12 +44,15 @@ class _Recorder:
 
 
 def test_the_controller_is_told_where_the_point_is_before_each_chunk():
+    """As a tracker at the control rate: every 1/30 s since the last chunk, up to now."""
     inner = _Recorder()
     ctl = MovingPoints(inner, _line)
     ctl.reset(_Obs(4.0))
     ctl.next_chunk(_Obs(4.0))
     ctl.next_chunk(_Obs(4.5))
-    points = [c[1] for c in inner.calls if c[0] == 'points']
-    assert np.allclose(points[0], _line(0.0)) and np.allclose(points[1], _line(0.5))
-    assert [c[0] for c in inner.calls] == ['reset', 'points', 'chunk', 'points', 'chunk']
+    kinds = [c[0] for c in inner.calls]
+    assert kinds == ['reset', 'points', 'chunk'] + ['points'] * 15 + ['chunk']
+    points = np.array([c[1][0] for c in inner.calls if c[0] == 'points'])
+    assert np.allclose(points[0], _line(0.0)) and np.allclose(points[-1], _line(0.5))
+    assert np.max(np.linalg.norm(np.diff(points, axis=0), axis=1)) <= 0.1 / 30 + 1e-9  # 10 cm/s, 30 Hz
     assert ctl.done is False  # other attributes come from the wrapped controller

@@ -311,29 +311,44 @@ class EpisodeRunner:
 
 
 class MovingPoints:
-    """A controller whose referring points move: before every chunk the points are set to
-    motion(t) (t = s since the episode's first observation), so a small move re-targets the
-    same slots (RevPolicy.retarget_m) and a bigger one counts as a new point.
+    """A controller whose referring points move, told where they are as a tracker at the
+    control rate would tell policy_node: before every chunk the points are set to motion(t) for
+    every `feed_dt_s` since the last chunk, up to now (t = s since the episode's first
+    observation). A small move re-targets the same slots (RevPolicy.retarget_m); a jump bigger
+    than that between two updates counts as a new point. (Updating only once per chunk would
+    make a point at 10 cm/s jump more than 5 cm across a time-scaled chunk.)
 
     Args:
         controller: a PolicyController.
         motion: t_s -> (M, 3) points in base_link, m.
+        feed_dt_s: period of the position updates, s.
     """
 
-    def __init__(self, controller, motion):
-        self.controller, self.motion, self._t0 = controller, motion, None
+    def __init__(self, controller, motion, feed_dt_s: float = 1.0 / 30.0):
+        self.controller, self.motion, self.feed_dt_s = controller, motion, float(feed_dt_s)
+        self._t0, self._fed = None, None
 
     def __getattr__(self, name):
         return getattr(self.controller, name)
 
     def reset(self, obs) -> None:
-        self._t0 = float(obs.time_s)
+        self._t0, self._fed = float(obs.time_s), None
         self.controller.reset(obs)
 
     def next_chunk(self, obs):
-        t0 = float(obs.time_s) if self._t0 is None else self._t0
-        self.controller.set_referring_points(list(self.motion(float(obs.time_s) - t0)))
+        if self._t0 is None:
+            self._t0 = float(obs.time_s)
+        t = float(obs.time_s) - self._t0
+        for ti in self._feed_times(t):
+            self.controller.set_referring_points(list(self.motion(ti)))
         return self.controller.next_chunk(obs)
+
+    def _feed_times(self, t: float) -> np.ndarray:
+        """Update times since the last fed one, every feed_dt_s, ending at t (s)."""
+        start = t if self._fed is None else self._fed
+        n = max(1, int(np.ceil((t - start) / self.feed_dt_s - 1e-9)))
+        self._fed = t
+        return np.linspace(start, t, n + 1)[1:] if t > start else np.array([t])
 
 
 def moving_distance(tcp: np.ndarray, times: np.ndarray, motion) -> float:
