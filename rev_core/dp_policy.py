@@ -112,7 +112,7 @@ class DpPolicy:
     def set_referring_point(self, p3) -> None:
         self.set_referring_points(None if p3 is None else [p3])
 
-    def set_referring_points(self, points) -> str:
+    def set_referring_points(self, points, new: bool | None = None) -> str:  # new: RevPolicy's hint, unused
         """Points in order; the DP is conditioned on the first one the tcp has not yet passed."""
         self.release.set(points)
         return 'new'
@@ -210,7 +210,7 @@ class GuidedRevPolicy(RevPolicy):
         """Keep the point for guidance only (ReV's own steering never sees it)."""
         self.set_referring_points(None if p3 is None else [p3])
 
-    def set_referring_points(self, points) -> str:
+    def set_referring_points(self, points, new: bool | None = None) -> str:  # new: RevPolicy's hint, unused
         """Keep the points for guidance only, in order."""
         self.release.set(points)
         return 'new'
@@ -255,7 +255,7 @@ class WithheldPointPolicy:
     def set_referring_point(self, p3) -> None:
         """Ignored: the point is only used by the evaluation (RePR), not by the policy."""
 
-    def set_referring_points(self, points) -> str:
+    def set_referring_points(self, points, new: bool | None = None) -> str:  # new: RevPolicy's hint, unused
         """Ignored likewise."""
         return 'ignored'
 

@@ -258,8 +258,12 @@ class RevPolicy:
         """Set, move or clear (None) a single referring point, m in base_link (see below)."""
         self.set_referring_points(None if p3 is None else [p3])
 
-    def set_referring_points(self, points) -> str:
+    def set_referring_points(self, points, new: bool | None = None) -> str:
         """Replace the referring points (M, 3) in order, m in base_link; None or [] clears.
+
+        `new` overrides the distance rule when the caller tracked the points itself (policy_node
+        compares every message with the one before; the points reach here only once per
+        re-plan): False keeps a list of the same length as the same list, True makes it new.
 
         Returns what happened: 'cleared', 'retargeted' (the same list moved by at most
         `retarget_m` per point since the last call: slots and history kept, the constraints
@@ -273,8 +277,9 @@ class RevPolicy:
         if not pts:
             self.points, self.ks, self._tpp_pending = [], [], False
             return 'cleared'
-        if len(pts) == len(self.points) == len(given) and all(
-                np.linalg.norm(p - q) <= self.retarget_m for p, q in zip(pts, given)):
+        same_length = len(pts) == len(self.points) == len(given)
+        if same_length and (not new if new is not None else all(
+                np.linalg.norm(p - q) <= self.retarget_m for p, q in zip(pts, given))):
             self.points = [q if self.reached(j) else p for j, (p, q) in enumerate(zip(pts, self.points))]
             return 'retargeted'
         self.points, self.ks = pts, [None] * len(pts)

@@ -92,6 +92,19 @@ def test_a_reached_point_that_keeps_moving_restarts_nothing(parts):
         assert len(pol.history) == history + 1
 
 
+def test_the_callers_own_same_list_decision_stands(parts):
+    """policy_node tracks a point per message and hands it over once per re-plan: its decision
+    (new=False) keeps a 10 cm move the same list; new=True makes even a 1 mm move new."""
+    pol, demo = _policy(parts)
+    pol.set_referring_points(POINTS[:1])
+    pol.step(_obs(pol, demo))
+    history = len(pol.history)
+    assert pol.set_referring_points([POINTS[0] + [0.0, 0.10, 0.0]], new=False) == 'retargeted'
+    assert len(pol.history) == history
+    assert pol.set_referring_points([POINTS[0] + [0.0, 0.101, 0.0]], new=True) == 'new'
+    assert pol.set_referring_points(POINTS[:2], new=False) == 'new'  # another length is always new
+
+
 def test_two_and_three_point_settings_are_in_approach_order():
     from sim_bridge.referring_points import SceneFacts, make_setting, moving_point
     from sim_bridge.tasks import load_task

@@ -163,7 +163,7 @@ def test_3_path_points_get_increasing_slots(user):
     _proc, fake = user
     points = np.array([[0.28, 0.08, 0.22], [0.30, -0.08, 0.16]])
     _restart(fake)
-    t0 = time.monotonic()
+    t0, n0 = time.monotonic(), len(fake.markers)
     fake.publish_path(points)
 
     def both():
@@ -173,8 +173,9 @@ def test_3_path_points_get_increasing_slots(user):
     ks = _values(fake)['ks']
     assert ks[0] < ks[1]
     assert fake.spin_until(lambda: all(fake.anchors_through(p, t0) for p in points), 10.0)
-    texts = [m.text for arr in fake.markers[-3:] for m in arr.markers if m.text]
-    assert any(f'1: k = {ks[0]}' in t for t in texts) and any(f'2: k = {ks[1]}' in t for t in texts), texts
+    labelled = [[m.text for m in arr.markers if m.text] for arr in fake.markers[n0:]]  # one array: both points
+    assert any(any(f'1: k = {ks[0]}' in t for t in texts) and any(f'2: k = {ks[1]}' in t for t in texts)
+               for texts in labelled), labelled[-3:]
 
 
 def test_4_moving_point_keeps_its_slot(user):

@@ -150,6 +150,7 @@ class PolicyNode(Node):
         self.ks = []                  # their slots, from the last plan
         self.passed = []              # True once the point's anchor has been streamed
         self.pending_points = None    # newest list not yet handed to the planner (coalesced)
+        self.pending_new = False      # some message since the last splice made that list a new one
         self.last_replan = -float('inf')
         self.restart_reason = ''      # non-empty: restart the episode from the measured pose
         self.ik_seen = False
@@ -297,6 +298,7 @@ class PolicyNode(Node):
         self.status.note = ''
         if self.episode_active:
             self.pending_points = list(points)
+            self.pending_new = self.pending_new or new
             self._replan_now()
         elif self.status.state == 'done' or not self._inputs_ready():
             self.status.note = 'referring point kept for the next rev/reset'
@@ -331,7 +333,7 @@ class PolicyNode(Node):
             return False
         self.planner.invalidate()
         self.stream.clear()
-        self.pending_points, self.restart_reason = None, ''
+        self.pending_points, self.pending_new, self.restart_reason = None, False, ''
         self.passed = [False] * len(self.points)
         self.tcp_trace = []
         self.step_index = 0
@@ -436,8 +438,8 @@ class PolicyNode(Node):
             target = self.stream.splice_point(ahead)
             obs = self._observation(target)
             self.planner.submit(obs, 'splice', points=self.pending_points,
-                                seq=None if target is None else target.seq)
-            self.pending_points, self.last_replan = None, now
+                                seq=None if target is None else target.seq, new=self.pending_new)
+            self.pending_points, self.pending_new, self.last_replan = None, False, now
         elif len(self.stream) <= self.cfg.lookahead and not self.controller.done:
             self.planner.submit(self._observation())
 

@@ -30,6 +30,7 @@ class PlanRequest:
     points: list | None = None
     seq: int | None = None
     generation: int = 0
+    new: bool | None = None  # the submitter's own same-list decision for `points` (None: the distance rule)
 
 
 @dataclass
@@ -59,10 +60,11 @@ class PlannerThread:
         self.thread = threading.Thread(target=self._work, name='policy_planner', daemon=True)
         self.thread.start()
 
-    def submit(self, obs, kind: str = 'step', points=None, seq=None) -> None:
+    def submit(self, obs, kind: str = 'step', points=None, seq=None, new=None) -> None:
         """Ask for a plan from `obs` (see the module docstring for the kinds)."""
         self.busy = True
-        self.requests.put(PlanRequest(kind, obs, None if points is None else list(points), seq, self.generation))
+        self.requests.put(PlanRequest(kind, obs, None if points is None else list(points), seq, self.generation,
+                                      new))
 
     def configure(self, **attrs) -> None:
         """Set policy attributes before the next request runs."""
@@ -94,7 +96,7 @@ class PlannerThread:
         if req.kind == 'reset':
             self.controller.reset(req.obs)
         if req.points is not None:
-            outcome = self.controller.set_referring_points(req.points)
+            outcome = self.controller.set_referring_points(req.points, new=req.new)
         if req.kind == 'splice' and outcome != 'new':
             return PlanResult(req, [], None, 0.0, outcome)
         chunk = self.controller.next_chunk(req.obs)

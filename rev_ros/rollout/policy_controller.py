@@ -93,12 +93,13 @@ class PolicyController:
         """Steer through `point` (3,) in base_link (m), or clear it with None."""
         self.set_referring_points(None if point is None else [point])
 
-    def set_referring_points(self, points) -> str:
-        """Steer through `points` (M, 3) in order; see RevPolicy.set_referring_points."""
+    def set_referring_points(self, points, new: bool | None = None) -> str:
+        """Steer through `points` (M, 3) in order; see RevPolicy.set_referring_points (`new`:
+        the caller's own same-list decision, None = the distance rule)."""
         self.referring_points = [] if points is None else [np.asarray(p, dtype=float) for p in points]
         setter = getattr(self.policy, 'set_referring_points', None)
         if setter is not None:
-            return setter(self.referring_points)
+            return setter(self.referring_points) if new is None else setter(self.referring_points, new=new)
         self.policy.set_referring_point(self.referring_point)  # a single-point policy
         return 'new'
 
