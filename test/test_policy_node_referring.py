@@ -173,9 +173,13 @@ def test_3_path_points_get_increasing_slots(user):
     ks = _values(fake)['ks']
     assert ks[0] < ks[1]
     assert fake.spin_until(lambda: all(fake.anchors_through(p, t0) for p in points), 10.0)
-    labelled = [[m.text for m in arr.markers if m.text] for arr in fake.markers[n0:]]  # one array: both points
-    assert any(any(f'1: k = {ks[0]}' in t for t in texts) and any(f'2: k = {ks[1]}' in t for t in texts)
-               for texts in labelled), labelled[-3:]
+    def labelled():  # the marker arrays since the path, as their text labels
+        return [[m.text for m in arr.markers if m.text] for arr in fake.markers[n0:]]
+
+    def both_labelled():  # one array shows both points with their slots (it may arrive after the anchors)
+        return any(any(f'1: k = {ks[0]}' in t for t in texts) and any(f'2: k = {ks[1]}' in t for t in texts)
+                   for texts in labelled())
+    assert fake.spin_until(both_labelled, 10.0), labelled()[-3:]
 
 
 def test_4_moving_point_keeps_its_slot(user):
