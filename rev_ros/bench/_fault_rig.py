@@ -25,6 +25,7 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Float64
 
 from rev_msgs_py import qos, topics
+from rev_msgs_py.time import stamp_to_seconds
 from rev_ros.arm import robot
 from rev_ros.arm.motion import load_motion_limits
 
@@ -143,7 +144,7 @@ class Driver:
     def _on_command(self, msg: JointState) -> None:
         pos = np.asarray(msg.position, float)
         self.rec.commands.append((time.monotonic(), pos))
-        self.rec.command_stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+        self.rec.command_stamps.append(stamp_to_seconds(msg.header.stamp))
         if self.loopback and pos.size == 7 and np.all(np.isfinite(pos)):
             self.q, self.gripper_m = pos[:6].copy(), float(pos[6])
             self.publish_state()
@@ -152,7 +153,7 @@ class Driver:
         if len(msg.name) >= 7 and len(msg.position) >= 7:
             v = np.asarray(msg.velocity[:6]) if len(msg.velocity) >= 6 else np.zeros(6)
             self.rec.states.append((time.monotonic(), np.asarray(msg.position[:6]), v, msg.position[6]))
-            self.rec.state_stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+            self.rec.state_stamps.append(stamp_to_seconds(msg.header.stamp))
 
     def _on_status(self, msg: DiagnosticStatus) -> None:
         values = {kv.key: kv.value for kv in msg.values}

@@ -99,7 +99,7 @@ class PolicyController:
         self.referring_points = [] if points is None else [np.asarray(p, dtype=float) for p in points]
         setter = getattr(self.policy, 'set_referring_points', None)
         if setter is not None:
-            return setter(self.referring_points) if new is None else setter(self.referring_points, new=new)
+            return setter(self.referring_points, new=new)
         self.policy.set_referring_point(self.referring_point)  # a single-point policy
         return 'new'
 
