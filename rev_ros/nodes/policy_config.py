@@ -40,7 +40,7 @@ class PolicyNodeConfig:
         retarget_m: a point list moved by at most this per point keeps its slots (a moving
             point); a larger move is a new list.
         max_path_points: a referring_path with more poses is rejected, unread when its size
-            already says so (a 5,000-pose path costs the node ~50 ms to deserialise).
+            already says so (deserialising a 5,000-pose path took ~0.2 s here).
         min_replan_interval_s: at most one re-plan for new points in this many s (bursts are
             coalesced, the latest wins).
         time_scale_referring: slow the segments at a referring anchor down to the limits so
