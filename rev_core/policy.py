@@ -49,6 +49,7 @@ from rev_core.interpolation import INTERPOLATORS
 from rev_core.local_head import from_residual, to_residual
 from rev_core.masks import gdh_mask, gdh_referring_mask, ldh_mask
 from rev_core.pointcloud import CloudSettings, DepthFrame, cloud_from_frame
+from rev_core.traced import TracedCall
 
 POINT_RETARGET_M = 0.05  # moves up to this re-target the same slots; larger ones are new points
 POINT_MOVE_TOLERANCE_M = POINT_RETARGET_M  # old name
@@ -153,11 +154,13 @@ class RevPolicy:
             `guarded_slots`). CHECKPOINT_GUARD (the default) takes the checkpoint's
             `slot_transformer.gripper_guard` ((4, 3); push's is (0, 0)); None or (0, 0) is the
             paper's unconstrained argmax.
+        trace: run the encoder, TPP and both heads as TorchScript traces (`rev_core.traced`):
+            the same numbers bit for bit, about half the step time on the development CPU.
     """
 
     def __init__(self, model, cfg, normalizer, device='cpu', ddim_steps=None, tpp_every=None,
                  interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1, retarget_m=POINT_RETARGET_M,
-                 noise_scale=1.0, gripper_guard=CHECKPOINT_GUARD):
+                 noise_scale=1.0, gripper_guard=CHECKPOINT_GUARD, trace=True):
         if interpolator != INTERPOLATOR_LDH and interpolator not in INTERPOLATORS:
             raise ValueError(f'interpolator must be ldh or one of {sorted(INTERPOLATORS)}')
         if tpp_every is not None and tpp_every < 1:
@@ -165,6 +168,7 @@ class RevPolicy:
         if num_threads is not None:
             torch.set_num_threads(num_threads)
         self.model, self.cfg, self.norm = model.to(device).eval(), cfg, normalizer
+        self.trace = trace
         self.device, self.interpolator, self.tpp_every = torch.device(device), interpolator, tpp_every
         self.ddim_steps = ddim_steps or cfg.diffusion.ddim_steps
         self.n1, self.n2 = cfg.trajectory.n1, cfg.trajectory.n2
@@ -184,11 +188,29 @@ class RevPolicy:
     @classmethod
     def from_checkpoint(cls, ckpt_dir, device='cpu', ddim_steps=None, tpp_every=None,
                         interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1, noise_scale=1.0,
-                        gripper_guard=CHECKPOINT_GUARD) -> 'RevPolicy':
+                        gripper_guard=CHECKPOINT_GUARD, trace=True) -> 'RevPolicy':
         """Load the EMA weights of a checkpoint directory (CheckpointError if unusable)."""
         model, cfg, normalizer = load_model(ckpt_dir, ema=True)
         return cls(model, cfg, normalizer, device, ddim_steps, tpp_every, interpolator, seed, num_threads,
-                   noise_scale=noise_scale, gripper_guard=gripper_guard)
+                   noise_scale=noise_scale, gripper_guard=gripper_guard, trace=trace)
+
+    @property
+    def trace(self) -> bool:
+        """True when the networks run as traces (`rev_core.traced.TracedCall`)."""
+        return self._trace
+
+    @trace.setter
+    def trace(self, value: bool) -> None:
+        self._trace = bool(value)
+        self._net = {}
+
+    def _run(self, name: str, *args):
+        """Call the model's network `name` (encoder, tpp, gdh, ldh), traced when `trace` is on; a
+        network replaced on the model gets a fresh trace."""
+        module, call = getattr(self.model, name), self._net.get(name)
+        if call is None or call.module is not module:
+            call = self._net[name] = TracedCall(module, self._trace)
+        return call(*args)
 
     @property
     def gripper_guard(self) -> tuple[int, int] | None:
@@ -203,6 +225,31 @@ class RevPolicy:
         if guard is not None and (len(guard) != 2 or min(guard) < 0):
             raise ValueError(f'gripper_guard must be (before, after) anchors >= 0, got {value}')
         self._gripper_guard = guard
+
+    def warm_up(self, obs: Observation | None = None) -> float:
+        """Trace the networks now (one step with a referring point on `obs`, by default a black
+        image at the origin pose for an 'rgb' checkpoint), so the first real step does not pay
+        for it; the policy's state and sampler noise are as before. Returns the seconds it took.
+        Does nothing without `trace` or, for non-rgb encoders, without `obs`."""
+        if not self.trace or (obs is None and self.cfg.encoder.type != 'rgb'):
+            return 0.0
+        start = time.perf_counter()
+        if obs is None:
+            size = self.cfg.encoder.image_size
+            obs = Observation(np.zeros((size, size, 3), dtype=np.uint8),
+                              np.array([0.25, 0.0, 0.25, 0.0, 1.0, 0.0, 0.0]), 0.0)
+        names = ('_history', 'points', '_given', 'ks', '_restart', '_tpp_pending', '_steps', 'tpp_calls')
+        saved = {name: getattr(self, name) for name in names}
+        noise = self.generator.get_state()
+        try:
+            self.reset(obs.tcp_pose, obs.gripper)
+            self.set_referring_points([np.asarray(obs.tcp_pose[:3], dtype=float) + [0.0, 0.0, 0.05]])
+            self.step(obs)
+        finally:
+            for name, value in saved.items():
+                setattr(self, name, value)
+            self.generator.set_state(noise)
+        return time.perf_counter() - start
 
     # ----------------------------------------------------------------- state
     @property
@@ -334,7 +381,7 @@ class RevPolicy:
 
     def _encode(self, obs: Observation) -> torch.Tensor:
         proprio = self._tensor(self.norm.normalize(self._proprio(obs)))[None]
-        return self.model.encoder(self._encoder_input(obs), proprio)  # (1, F)
+        return self._run('encoder', self._encoder_input(obs), proprio)  # (1, F)
 
     def _encoder_input(self, obs: Observation) -> torch.Tensor:
         """(1, 3, S, S) uint8 image, (1, M, 3|6) cloud or (1, state_dim) state, as the
@@ -376,7 +423,7 @@ class RevPolicy:
         for n, j in enumerate(pending):
             highest = self.n1 - 1 - (len(pending) - 1 - n)  # keep a slot for each later point
             point = self._tensor(self.norm.normalize_point(self.points[j]))[None]
-            logits = self.model.tpp(hist, split, point, feat)[0].clone()  # (N1,)
+            logits = self._run('tpp', hist, split, point, feat)[0].clone()  # (N1,)
             slots = torch.arange(self.n1, device=logits.device)
             outside = (slots < lowest) | (slots > highest)
             blocked = outside | torch.as_tensor(guarded, device=logits.device)
@@ -411,7 +458,7 @@ class RevPolicy:
         m = self._tensor(mask)[None].bool()
 
         def denoise(z, t):
-            return self.model.gdh(z, m, t, feat)
+            return self._run('gdh', z, m, t, feat)
         z = ddim_sample(denoise, self.model.schedule, self._tensor(self.norm.normalize(known))[None],
                         m, self.ddim_steps, self.generator, noise_scale=self.noise_scale)
         return self._to_physical(z[0], known, mask)
@@ -429,7 +476,7 @@ class RevPolicy:
         known_z = to_residual(self._tensor(self.norm.normalize(known))[None], pair, scale)  # (1, N2, 8)
 
         def denoise(z, t):
-            return self.model.ldh(z, m, t, feat, pair, seg)
+            return self._run('ldh', z, m, t, feat, pair, seg)
         z = ddim_sample(denoise, self.model.schedule, known_z, m, self.ddim_steps, self.generator,
                         noise_scale=self.noise_scale)
         return self._to_physical(from_residual(z, pair, scale)[0], known, mask)

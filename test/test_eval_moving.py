@@ -34,8 +34,8 @@ class _Recorder:
     def reset(self, obs):
         self.calls.append(('reset', obs.time_s))
 
-    def set_referring_points(self, points):
-        self.calls.append(('points', np.asarray(points).copy()))
+    def set_referring_points(self, points, t=None):
+        self.calls.append(('points', np.asarray(points).copy(), t))
         return 'retargeted'
 
     def next_chunk(self, obs):
@@ -55,4 +55,6 @@ def test_the_controller_is_told_where_the_point_is_before_each_chunk():
     points = np.array([c[1][0] for c in inner.calls if c[0] == 'points'])
     assert np.allclose(points[0], _line(0.0)) and np.allclose(points[-1], _line(0.5))
     assert np.max(np.linalg.norm(np.diff(points, axis=0), axis=1)) <= 0.1 / 30 + 1e-9  # 10 cm/s, 30 Hz
+    times = [c[2] for c in inner.calls if c[0] == 'points']
+    assert np.isclose(times[0], 4.0) and np.isclose(times[-1], 4.5)  # simulated s, the clock of obs.time_s
     assert ctl.done is False  # other attributes come from the wrapped controller

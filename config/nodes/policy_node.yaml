@@ -10,6 +10,7 @@ policy_node:
     method: rev               # rev | none | guided | dp_concat (rev_core.methods.load_method; start-up only)
     control_rate_hz: 30.0
     lookahead: 3               # targets left (100 ms) when the next segment is planned
+    adaptive_lookahead: true   # plan earlier when recent planning steps were slower than that
     camera_timeout_s: 0.5
     step_budget_ms: 100.0
     auto_start: false         # wait in 'ready' for rev/reset or a referring point
@@ -23,6 +24,8 @@ policy_node:
     time_scale_referring: true
     referring_max_speed_mps: 0.15
     referring_dwell: 4
+    lead_moving_points: true  # aim a moving point where it will be when the arm gets there
+    point_lead_s: 0.1         # lead beyond the planned time to the anchor (servo lag), s
     base_frame: base_link
     frame_aliases: []         # e.g. [map, world]: frames equal to base_link (RViz's fixed frame)
     extra_frames: [world]

@@ -6,6 +6,8 @@ point, reported separately) as median / p99 in ms, per-stage medians, parameter 
 float32 size, and training samples/s on synthetic arc demonstrations (128x128 images, as the
 simulator records; 'rgb' checkpoints only). Steps observe one rendered pick_place frame (rgb +
 depth), so a points checkpoint builds its cloud from a real depth image every step. Without --checkpoint a freshly initialised default-config model is used.
+The policy runs its networks as TorchScript traces (`rev_core.traced`, the shipped default);
+`latency_eager` is the same checkpoint and steps with `trace=False`, measured in the same run.
 Targets: median < 25 ms, p99 < 50 ms. Use --threads 2 to compare two intra-op threads.
 """
 import json
@@ -29,6 +31,7 @@ def add_arguments(parser) -> None:
     parser.add_argument('--ddim-steps', type=int, default=None, help='DDIM steps (default: the config)')
     parser.add_argument('--threads', type=int, default=1,
                         help='torch threads (1 = the RevPolicy default; 2 suffers badly on a busy 2-core box)')
+    parser.add_argument('--no-eager', action='store_true', help='skip the eager comparison')
     parser.add_argument('--train-steps', type=int, default=20,
                         help='training steps timed (0 skips)')
     parser.add_argument('--demos', type=int, default=20,
@@ -149,6 +152,10 @@ def run(args) -> int:
                'params_by_part': {name: int(sum(p.numel() for p in getattr(policy.model, name).parameters()))
                                   for name in ('encoder', 'gdh', 'ldh', 'tpp')}}
     figures['latency'] = bench_latency(policy, args.steps)
+    if not args.no_eager:
+        policy.trace = False
+        figures['latency_eager'] = bench_latency(policy, args.steps)
+        policy.trace = True
     if args.train_steps > 0 and cfg.encoder.type == 'rgb':  # synthetic demos have no depth
         torch.set_num_threads(cfg.train.num_threads)
         figures['training'] = bench_training(cfg, args.train_steps, args.demos)

@@ -38,6 +38,7 @@ METHODS = {
     'rev_tpp2': dict(method='rev', tpp_every=2),
     'rev_tpp4': dict(method='rev', tpp_every=4),
     'rev_unguarded': dict(method='rev', gripper_guard=(0, 0)),  # the paper's TPP argmax (no gripper guard)
+    'rev_no_lead': dict(method='rev', controller=dict(lead_moving_points=False)),  # moving points aimed where seen
     'none': dict(method='none'),
     'guided': dict(method='guided'),
     'dp_concat': dict(method='dp_concat'),
@@ -257,6 +258,7 @@ class EpisodeRunner:
             from rev_core.methods import load_method
             kw = dict(METHODS[method])
             name = kw.pop('method')
+            kw.pop('controller', None)
             if name == 'guided':
                 kw['guidance_scale'] = self.spec.guidance_scale
             if self.spec.ddim_steps:
@@ -268,13 +270,13 @@ class EpisodeRunner:
         """job = (method, setting, seed[, rep]) -> EpisodeOutcome."""
         from rev_ros.arm.servo import ArmServo, ServoConfig
         from rev_ros.rollout.inprocess import run_episode
-        from rev_ros.rollout.policy_controller import PolicyController
+        from rev_ros.rollout.policy_controller import ControllerConfig, PolicyController
         method, setting, seed = job[:3]
         rep = int(job[3]) if len(job) > 3 else 0
         spec = self.settings.setting(setting, self.world, seed)
         policy = self.policy(method)
         _reseed(policy, seed if rep == 0 else seed * 1000 + rep)
-        controller = PolicyController(policy)
+        controller = PolicyController(policy, ControllerConfig(**METHODS[method].get('controller', {})))
         points = np.asarray(spec.points, dtype=float).reshape(-1, 3)
         controller.set_referring_points(list(points))  # [] clears what a cached policy kept from its last episode
         if spec.motion is not None:
@@ -315,7 +317,8 @@ class MovingPoints:
     control rate would tell policy_node: before every chunk the points are set to motion(t) for
     every `feed_dt_s` since the last chunk, up to now (t = s since the episode's first
     observation). A small move re-targets the same slots (RevPolicy.retarget_m); a jump bigger
-    than that between two updates counts as a new point. (Updating only once per chunk would
+    than that between two updates counts as a new point. Each update says when (simulated s),
+    so the controller can lead the point (PolicyController, lead_moving_points). (Updating only once per chunk would
     make a point at 10 cm/s jump more than 5 cm across a time-scaled chunk.)
 
     Args:
@@ -340,7 +343,7 @@ class MovingPoints:
             self._t0 = float(obs.time_s)
         t = float(obs.time_s) - self._t0
         for ti in self._feed_times(t):
-            self.controller.set_referring_points(list(self.motion(ti)))
+            self.controller.set_referring_points(list(self.motion(ti)), t=self._t0 + ti)
         return self.controller.next_chunk(obs)
 
     def _feed_times(self, t: float) -> np.ndarray:

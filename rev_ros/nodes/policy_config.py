@@ -28,6 +28,10 @@ class PolicyNodeConfig:
         control_rate_hz: rate of the streamed fine targets (the paper streams at 30 Hz).
         lookahead: plan the next segment when this many targets remain queued (may exceed one
             segment: a deeper queue rides out slow planning steps on a loaded machine).
+        adaptive_lookahead: plan earlier when planning is slow: the next segment is planned
+            when the queue holds no more than the targets streamed during 1.25x the slowest of
+            the last 10 planning steps, plus one (never fewer than `lookahead`); a new point's
+            re-plan starts from a target that far ahead, timed by the slowest recent re-plans.
         camera_timeout_s: no image for this long holds the arm until images return.
         step_budget_ms: expected planning time; a step slower than this is warned about only
             when the target stream ran dry while waiting for it.
@@ -47,6 +51,10 @@ class PolicyNodeConfig:
             the arm, not only the plan, passes the point.
         referring_max_speed_mps: tcp speed limit on those segments, m/s.
         referring_dwell: targets holding a referring anchor once it is reached.
+        lead_moving_points: aim a moving point (one re-targeted by small moves) at where it will
+            be when the arm reaches its anchor, from its velocity over the last 0.5 s
+            (rev_ros.rollout.policy_controller).
+        point_lead_s: lead beyond the planned time to the anchor (the servo's lag), s.
         base_frame: frame of every Cartesian quantity.
         frame_aliases: frames declared equal to base_frame (e.g. [map, world] for RViz).
         extra_frames: frames accepted for referring points besides base_frame.
@@ -68,6 +76,7 @@ class PolicyNodeConfig:
     method: str = 'rev'
     control_rate_hz: float = 30.0
     lookahead: int = 3
+    adaptive_lookahead: bool = True
     camera_timeout_s: float = 0.5
     step_budget_ms: float = 100.0
     auto_start: bool = False
@@ -81,6 +90,8 @@ class PolicyNodeConfig:
     time_scale_referring: bool = True
     referring_max_speed_mps: float = 0.15
     referring_dwell: int = 4
+    lead_moving_points: bool = True
+    point_lead_s: float = 0.1
     base_frame: str = robot.BASE_FRAME
     frame_aliases: list = field(default_factory=list)
     extra_frames: list = field(default_factory=lambda: ['world'])
@@ -104,15 +115,16 @@ SHOULDER = np.array([0.0, 0.0, 0.123])  # joint2 axis height above base_link (m)
 
 # Parameters that can change while the node runs (`ros2 param set`); every other one is
 # read-only (topics, rates, checkpoint, device: a change needs a restart).
-LIVE = ('ddim_steps', 'tpp_every', 'gripper_guard', 'interpolator', 'camera_timeout_s', 'step_budget_ms',
+LIVE = ('ddim_steps', 'tpp_every', 'adaptive_lookahead', 'gripper_guard', 'interpolator', 'camera_timeout_s', 'step_budget_ms',
         'joint_state_timeout_s', 'arm_jump_m', 'retarget_m', 'max_path_points', 'min_replan_interval_s',
-        'time_scale_referring', 'referring_max_speed_mps', 'referring_dwell', 'frame_aliases',
+        'time_scale_referring', 'referring_max_speed_mps', 'referring_dwell', 'lead_moving_points',
+        'point_lead_s', 'frame_aliases',
         'extra_frames', 'extra_frame_poses', 'workspace_min', 'workspace_max', 'max_reach_m')
 RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1.0, 1000.0),
           'lookahead': (0, 100), 'camera_timeout_s': (0.01, 60.0), 'step_budget_ms': (1.0, 10000.0),
           'joint_state_timeout_s': (0.01, 60.0), 'arm_jump_m': (0.001, 10.0), 'retarget_m': (0.0, 1.0),
           'min_replan_interval_s': (0.0, 10.0), 'referring_max_speed_mps': (0.01, 2.0),
-          'referring_dwell': (0, 100), 'max_reach_m': (0.05, 2.0), 'camera_width': (0, 100000),
+          'referring_dwell': (0, 100), 'point_lead_s': (0.0, 5.0), 'max_reach_m': (0.05, 2.0), 'camera_width': (0, 100000),
           'camera_height': (0, 100000), 'max_path_points': (1, 1000)}
 INTERPOLATOR_NAMES = ('ldh', 'linear', 'cubic', 'min_snap')
 

@@ -21,6 +21,7 @@ position and velocity). Bursts are coalesced: the latest list wins, at most one 
 for the next rev/reset.
 """
 import time
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,6 +64,7 @@ class LiveObservation:
     q6: np.ndarray | None = None
     depth: np.ndarray | None = None  # (H, W) m, for encoder.type: points (nodes/depth_input.py)
     camera: object | None = None     # its CameraModel (intrinsics + base_T_camera)
+    time_s: float | None = None      # when the chunk planned from it starts streaming (monotonic s)
 
 
 READY_HINT = 'call rev/reset or publish a referring point to start'
@@ -91,6 +93,7 @@ class PolicyNode(Node):
         self.joint_gate = JointStateGate(self.kin.lower, self.kin.upper, robot.ARM_MAX_VELOCITY)
         self.controller = PolicyController(policy or self._load_policy(), self._controller_config(self.cfg))
         self.controller.policy.retarget_m = self.cfg.retarget_m
+        self._warm_up(self.controller.policy)
         # a finished plan wakes the executor at once (collected in _on_plan_ready, not at the next tick)
         self._plan_ready = self.create_guard_condition(self._on_plan_ready)
         self.planner = PlannerThread(self.controller, on_result=self._plan_ready.trigger)
@@ -118,12 +121,27 @@ class PolicyNode(Node):
                                   'simulator\'s object pose): it runs in `rev eval` only, never on a robot')
         return policy
 
+    def _warm_up(self, policy):
+        """Trace the policy's networks before the first episode (RevPolicy.warm_up, about 1 s), so
+        the first plan and the first referring point are not late by that much."""
+        warm_up = getattr(policy, 'warm_up', None)
+        if warm_up is None:
+            return
+        try:
+            seconds = warm_up()
+        except Exception as err:  # noqa: BLE001 - the first step traces instead
+            self.get_logger().warning(f'warm-up failed ({err!r}); the first step traces the networks')
+            return
+        if seconds:
+            self.get_logger().info(f'networks traced in {seconds:.2f} s')
+
     @staticmethod
     def _controller_config(cfg):
         from rev_ros.rollout.policy_controller import ControllerConfig
         return ControllerConfig(control_dt=1.0 / cfg.control_rate_hz, time_scale_referring=cfg.time_scale_referring,
                                 referring_max_speed_mps=cfg.referring_max_speed_mps,
-                                referring_dwell=cfg.referring_dwell)
+                                referring_dwell=cfg.referring_dwell, lead_moving_points=cfg.lead_moving_points,
+                                point_lead_s=cfg.point_lead_s)
 
     def _apply_config(self, cfg):
         """A live parameter change (validated by check_config) takes effect now."""
@@ -151,6 +169,7 @@ class PolicyNode(Node):
         self.passed = []              # True once the point's anchor has been streamed
         self.pending_points = None    # newest list not yet handed to the planner (coalesced)
         self.pending_new = False      # some message since the last splice made that list a new one
+        self.pending_t = None         # when that list arrived (monotonic s: the lead of moving points)
         self.last_replan = -float('inf')
         self.restart_reason = ''      # non-empty: restart the episode from the measured pose
         self.ik_seen = False
@@ -159,6 +178,8 @@ class PolicyNode(Node):
         self.pass_at = {}             # target seq -> index of the point whose anchor it is
         self.step_index = 0
         self.last_step_ms = 0.0
+        self.step_seconds = deque(maxlen=10)    # planning times of the last steps (adaptive lookahead)
+        self.splice_seconds = deque(maxlen=10)  # and of the last re-plans for new points
         self.tcp_trace = []
         self.last_trace_time = 0.0
         self.rejected = None          # (time, position, text) of the last rejected point
@@ -297,7 +318,7 @@ class PolicyNode(Node):
         self.points = list(points)
         self.status.note = ''
         if self.episode_active:
-            self.pending_points = list(points)
+            self.pending_points, self.pending_t = list(points), time.monotonic()
             self.pending_new = self.pending_new or new
             self._replan_now()
         elif self.status.state == 'done' or not self._inputs_ready():
@@ -345,12 +366,16 @@ class PolicyNode(Node):
         return True
 
     def _observation(self, target=None) -> LiveObservation:
-        """Measured observation; with `target` the pose and gripper are that target's."""
+        """Measured observation; with `target` the pose and gripper are that target's. Its time_s
+        is when its chunk starts: after the queue (or the queue up to `target`) has streamed."""
         d = self.depth_input
         depth, camera = (d.depth, d.camera) if d is not None else (None, None)
+        queued = len(self.stream) if target is None else next(
+            (n + 1 for n, t in enumerate(self.stream.queue) if t.seq == target.seq), 0)
+        start = time.monotonic() + queued / self.cfg.control_rate_hz
         if target is None:
-            return LiveObservation(self.rgb, self.tcp_pose.copy(), self.gripper_m, self.q6, depth, camera)
-        return LiveObservation(self.rgb, target.pose.copy(), target.opening_m, self.q6, depth, camera)
+            return LiveObservation(self.rgb, self.tcp_pose.copy(), self.gripper_m, self.q6, depth, camera, start)
+        return LiveObservation(self.rgb, target.pose.copy(), target.opening_m, self.q6, depth, camera, start)
 
     def _hold_reason(self) -> tuple:
         """(state, text) of why the arm must be held now, or ('', '')."""
@@ -434,14 +459,30 @@ class PolicyNode(Node):
             self._reset_wanted = False
             self.planner.submit(self._observation(), 'reset', points=self.points)
         elif self.pending_points is not None and now - self.last_replan >= self.cfg.min_replan_interval_s:
-            ahead = int(np.ceil(max(self.last_step_ms, 1.0) / 1000.0 * self.cfg.control_rate_hz)) + 1
-            target = self.stream.splice_point(ahead)
+            target = self.stream.splice_point(self._splice_ahead())
             obs = self._observation(target)
             self.planner.submit(obs, 'splice', points=self.pending_points,
-                                seq=None if target is None else target.seq, new=self.pending_new)
+                                seq=None if target is None else target.seq, new=self.pending_new, t=self.pending_t)
             self.pending_points, self.pending_new, self.last_replan = None, False, now
-        elif len(self.stream) <= self.cfg.lookahead and not self.controller.done:
+        elif len(self.stream) <= self._lookahead() and not self.controller.done:
             self.planner.submit(self._observation())
+
+    def _targets_during(self, seconds: float) -> int:
+        """Targets streamed in `seconds` at the control rate, rounded up."""
+        return int(np.ceil(max(seconds, 0.0) * self.cfg.control_rate_hz))
+
+    def _lookahead(self) -> int:
+        """Queued targets at which the next segment is planned (see adaptive_lookahead)."""
+        if not self.cfg.adaptive_lookahead or not self.step_seconds:
+            return self.cfg.lookahead
+        return max(self.cfg.lookahead, self._targets_during(1.25 * max(self.step_seconds)) + 1)
+
+    def _splice_ahead(self) -> int:
+        """How many queued targets ahead a re-plan for new points starts (its plan should be
+        ready before the arm gets there)."""
+        recent = max(self.splice_seconds, default=0.0) if self.cfg.adaptive_lookahead else 0.0
+        seconds = max(recent, self.last_step_ms / 1000.0, 0.001) * (1.25 if recent else 1.0)
+        return self._targets_during(seconds) + 1
 
     def _collect_plan(self):
         try:
@@ -454,6 +495,7 @@ class PolicyNode(Node):
         req = result.request
         if result.segment is not None:
             self.last_step_ms = 1000.0 * result.seconds
+            (self.splice_seconds if req.kind == 'splice' else self.step_seconds).append(result.seconds)
         if req.kind == 'reset' or (req.kind == 'splice' and (req.seq is None or self.stream.last is None)):
             self.stream.clear()
             self.pass_at = {}

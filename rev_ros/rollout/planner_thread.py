@@ -31,6 +31,7 @@ class PlanRequest:
     seq: int | None = None
     generation: int = 0
     new: bool | None = None  # the submitter's own same-list decision for `points` (None: the distance rule)
+    t: float | None = None   # when the points were seen there, s (obs.time_s's clock; the lead of moving points)
 
 
 @dataclass
@@ -60,11 +61,11 @@ class PlannerThread:
         self.thread = threading.Thread(target=self._work, name='policy_planner', daemon=True)
         self.thread.start()
 
-    def submit(self, obs, kind: str = 'step', points=None, seq=None, new=None) -> None:
+    def submit(self, obs, kind: str = 'step', points=None, seq=None, new=None, t=None) -> None:
         """Ask for a plan from `obs` (see the module docstring for the kinds)."""
         self.busy = True
         self.requests.put(PlanRequest(kind, obs, None if points is None else list(points), seq, self.generation,
-                                      new))
+                                      new, t))
 
     def configure(self, **attrs) -> None:
         """Set policy attributes before the next request runs."""
@@ -96,7 +97,7 @@ class PlannerThread:
         if req.kind == 'reset':
             self.controller.reset(req.obs)
         if req.points is not None:
-            outcome = self.controller.set_referring_points(req.points, new=req.new)
+            outcome = self.controller.set_referring_points(req.points, new=req.new, t=req.t)
         if req.kind == 'splice' and outcome != 'new':
             return PlanResult(req, [], None, 0.0, outcome)
         chunk = self.controller.next_chunk(req.obs)

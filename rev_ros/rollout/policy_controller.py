@@ -17,7 +17,16 @@ are time-scaled (rev_ros.rollout.time_scaling) to the tcp speed `referring_max_s
 a fraction of the joint speed limits (from the observed joints, when the observation has
 `q6`), and the anchor is held for `referring_dwell` targets, so the tracking lag closes at the
 point. A scaled segment has more targets than N2 - 1; the anchor stays exact.
+
+Moving points (beyond the paper): when the caller says when each position was seen
+(`set_referring_points(..., t=...)`) and the observation says when its chunk starts
+(`obs.time_s`), a point that keeps its slot k is aimed at where it will be when the arm gets
+there, by constant velocity: p + v * (t_chunk - t_seen + (k - i) * (N2 - 1) * dt + point_lead_s),
+v from the positions seen in the last `point_track_s` s, the shift capped at
+`max_point_lead_m`. The policy is told the led position for that step only; a reached point
+keeps the position its anchor was planned at.
 """
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,6 +44,11 @@ class ControllerConfig:
         referring_max_speed_mps: tcp speed limit on those segments, m/s.
         joint_speed_fraction: fraction of config/motion_limits.yaml's joint speeds allowed there.
         referring_dwell: targets holding a referring anchor once it is reached.
+        lead_moving_points: aim a moving point at where it will be (module docstring).
+        point_lead_s: extra lead beyond the planned time to the anchor (the tracking lag of the
+            servo behind its targets), s.
+        point_track_s: window of the velocity estimate, s.
+        max_point_lead_m: cap of the lead shift, m.
     """
 
     open_opening_m: float = robot.GRIPPER_MAX_M
@@ -44,6 +58,10 @@ class ControllerConfig:
     referring_max_speed_mps: float = 0.15
     joint_speed_fraction: float = 0.6
     referring_dwell: int = 4
+    lead_moving_points: bool = True
+    point_lead_s: float = 0.1
+    point_track_s: float = 0.5
+    max_point_lead_m: float = 0.15
 
 
 def opening_to_binary(opening_m: float) -> float:
@@ -75,6 +93,7 @@ class PolicyController:
         self.referring_points = []
         self._kin = None
         self._max_qd = None
+        self._seen = deque()  # (t s, (M, 3) points) as given, for the velocity of moving points
 
     @property
     def referring_point(self):
@@ -93,15 +112,62 @@ class PolicyController:
         """Steer through `point` (3,) in base_link (m), or clear it with None."""
         self.set_referring_points(None if point is None else [point])
 
-    def set_referring_points(self, points, new: bool | None = None) -> str:
+    def set_referring_points(self, points, new: bool | None = None, t: float | None = None) -> str:
         """Steer through `points` (M, 3) in order; see RevPolicy.set_referring_points (`new`:
-        the caller's own same-list decision, None = the distance rule)."""
+        the caller's own same-list decision, None = the distance rule; `t`: when the points were
+        at these positions, s, on the clock of `obs.time_s`, for the lead of moving points)."""
         self.referring_points = [] if points is None else [np.asarray(p, dtype=float) for p in points]
         setter = getattr(self.policy, 'set_referring_points', None)
-        if setter is not None:
-            return setter(self.referring_points, new=new)
-        self.policy.set_referring_point(self.referring_point)  # a single-point policy
-        return 'new'
+        if setter is None:
+            self.policy.set_referring_point(self.referring_point)  # a single-point policy
+            outcome = 'new'
+        else:
+            outcome = setter(self.referring_points, new=new)
+        self._track(outcome, t)
+        return outcome
+
+    def _track(self, outcome: str, t: float | None) -> None:
+        """Keep the positions seen over the last point_track_s s of the same list."""
+        if t is None or not self.referring_points or outcome != 'retargeted':
+            self._seen.clear()
+        if t is None or not self.referring_points:
+            return
+        self._seen.append((float(t), np.stack(self.referring_points)))
+        while len(self._seen) > 2 and self._seen[-1][0] - self._seen[1][0] >= self.cfg.point_track_s:
+            self._seen.popleft()
+
+    def point_velocity(self) -> np.ndarray | None:
+        """(M, 3) velocity of the points, m/s, from the positions seen (None: too few, < 50 ms)."""
+        if len(self._seen) < 2:
+            return None
+        (t0, p0), (t1, p1) = self._seen[0], self._seen[-1]
+        if t1 - t0 < 0.05 or p0.shape != p1.shape:
+            return None
+        return (p1 - p0) / (t1 - t0)
+
+    def _led_points(self, obs) -> list | None:
+        """The points shifted to where they will be when the arm reaches their anchors, or None
+        (no lead: off, not moving, no times, or a policy without slots)."""
+        pol, t_chunk = self.policy, getattr(obs, 'time_s', None)
+        ks, n2 = getattr(pol, 'ks', None), getattr(pol, 'n2', None)
+        v = self.point_velocity() if self.cfg.lead_moving_points else None
+        if v is None or t_chunk is None or ks is None or n2 is None or getattr(pol, '_restart', False) \
+                or len(ks) != len(self.referring_points):
+            return None
+        i, t_seen = pol.i, self._seen[-1][0]
+        led = []
+        for j, p in enumerate(self.referring_points):
+            k = ks[j]
+            if k is None or k <= i or not np.all(np.isfinite(v[j])):
+                led.append(p)
+                continue
+            ahead = float(t_chunk) - t_seen + (k - i) * (n2 - 1) * self.cfg.control_dt + self.cfg.point_lead_s
+            shift = v[j] * max(ahead, 0.0)
+            norm = float(np.linalg.norm(shift))
+            if norm > self.cfg.max_point_lead_m:
+                shift *= self.cfg.max_point_lead_m / norm
+            led.append(p + shift)
+        return led
 
     @property
     def done(self) -> bool:
@@ -119,7 +185,14 @@ class PolicyController:
         observation = Observation(image=obs.rgb, tcp_pose=np.asarray(obs.tcp_pose, dtype=float),
                                   gripper=opening_to_binary(obs.gripper_m), depth=depth_frame(obs),
                                   state=getattr(obs, 'state', None))
-        segment = self.policy.step(observation)
+        led = self._led_points(obs)
+        if led is not None:
+            self.policy.set_referring_points(led, new=False)
+        try:
+            segment = self.policy.step(observation)
+        finally:
+            if led is not None:  # the policy keeps the positions as seen (a reached point: where it was hit)
+                self.policy.set_referring_points(self.referring_points, new=False)
         self.last_segment = segment
         chunk = [(pose.copy(), self._opening(g)) for pose, g in zip(segment.poses[1:], segment.gripper[1:])]
         return self._scaled(segment, chunk, getattr(obs, 'q6', None))
