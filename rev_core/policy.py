@@ -57,6 +57,10 @@ INTERPOLATOR_LDH = 'ldh'
 CHECKPOINT_GUARD = 'checkpoint'  # RevPolicy(gripper_guard=...): the checkpoint's slot_transformer.gripper_guard
 
 
+class PlanAborted(Exception):
+    """A step given up because `RevPolicy.abort` said so (the policy's state is as before it)."""
+
+
 def guarded_slots(gripper, before: int, after: int) -> np.ndarray:
     """The `before` slots ahead of each gripper change and the `after` slots from it on.
 
@@ -184,6 +188,8 @@ class RevPolicy:
         self.ks: list[int | None] = []       # their slots (None = not assigned)
         self._history: list[np.ndarray] = []
         self._restart, self._tpp_pending, self._steps = False, False, 0
+        self.abort = None       # () -> bool, polled before every network call: True gives the step up
+        self.on_anchors = None  # (anchors (N1, 8) wire quaternions, ks) -> None, as soon as the GDH is done
 
     @classmethod
     def from_checkpoint(cls, ckpt_dir, device='cpu', ddim_steps=None, tpp_every=None,
@@ -206,7 +212,9 @@ class RevPolicy:
 
     def _run(self, name: str, *args):
         """Call the model's network `name` (encoder, tpp, gdh, ldh), traced when `trace` is on; a
-        network replaced on the model gets a fresh trace."""
+        network replaced on the model gets a fresh trace. Raises PlanAborted when `abort` says so."""
+        if self.abort is not None and self.abort():
+            raise PlanAborted('step given up')
         module, call = getattr(self.model, name), self._net.get(name)
         if call is None or call.module is not module:
             call = self._net[name] = TracedCall(module, self._trace)
@@ -337,17 +345,24 @@ class RevPolicy:
     def step(self, obs: Observation) -> Segment:
         """Plan and return the next segment (a hold segment once `done`)."""
         t_start = time.perf_counter()
+        saved = (list(self._history), self._restart, self._steps, list(self.ks), self._tpp_pending, self.tpp_calls)
         if self._restart or not self._history:
             self._history, self._restart, self._steps = [self._action(obs.tcp_pose, obs.gripper)], False, 0
         if self.done:
             return self._hold_segment()
         timings = {}
-        with torch.inference_mode():
-            feat = self._timed(timings, 'encode_ms', self._encode, obs)
-            if self._tpp_due():
-                self._timed(timings, 'tpp_ms', self._predict_slots, feat)
-            anchors = self._timed(timings, 'gdh_ms', self._predict_anchors, feat)
-            fine = self._timed(timings, 'interp_ms', self._interpolate, anchors, feat)
+        try:
+            with torch.inference_mode():
+                feat = self._timed(timings, 'encode_ms', self._encode, obs)
+                if self._tpp_due():
+                    self._timed(timings, 'tpp_ms', self._predict_slots, feat)
+                anchors = self._timed(timings, 'gdh_ms', self._predict_anchors, feat)
+                if self.on_anchors is not None:
+                    self.on_anchors(self._wire(anchors), list(self.ks))
+                fine = self._timed(timings, 'interp_ms', self._interpolate, anchors, feat)
+        except PlanAborted:  # as if the step had not been asked for
+            self._history, self._restart, self._steps, self.ks, self._tpp_pending, self.tpp_calls = saved
+            raise
         self._history.append(anchors[self.i + 1].copy())
         self._steps += 1
         timings['total_ms'] = (time.perf_counter() - t_start) * 1e3

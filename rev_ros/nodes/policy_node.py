@@ -11,7 +11,10 @@ a hold of the arm side, or when the measured tcp jumps (a sim reset, a restart),
 restarts from the measured pose instead of resuming an old plan.
 
 Planning runs on a worker thread (everything touching the policy runs there), started
-`lookahead` targets before the current segment runs out. Points (one, or the list of a path,
+`lookahead` targets before the current segment runs out, or earlier when recent steps were
+slower than that (`adaptive_lookahead`). A new point list gives up a running step for the old
+one (PlannerThread.preempt); rev/anchors goes out as soon as the global head is done. A
+moving point is led by its velocity (PolicyController, `lead_moving_points`). Points (one, or the list of a path,
 which replaces the whole list) follow RevPolicy.set_referring_points: slots k1 < k2 < ... after
 the executed history; a list moved by at most `retarget_m` per point keeps its slots (a moving
 point), any other list is new. New points never stop the stream: the re-plan starts from the
@@ -97,6 +100,8 @@ class PolicyNode(Node):
         # a finished plan wakes the executor at once (collected in _on_plan_ready, not at the next tick)
         self._plan_ready = self.create_guard_condition(self._on_plan_ready)
         self.planner = PlannerThread(self.controller, on_result=self._plan_ready.trigger)
+        if hasattr(self.controller.policy, 'on_anchors'):  # the plan is shown once the GDH is done
+            self.controller.policy.on_anchors = self._on_early_anchors
         self._init_state()
         self._init_io()
         watch_parameters(self, lambda: self.cfg, self._apply_config, check_config)
@@ -320,6 +325,8 @@ class PolicyNode(Node):
         if self.episode_active:
             self.pending_points, self.pending_t = list(points), time.monotonic()
             self.pending_new = self.pending_new or new
+            if new:
+                self.planner.preempt()  # a step for the old list is given up; the re-plan starts now
             self._replan_now()
         elif self.status.state == 'done' or not self._inputs_ready():
             self.status.note = 'referring point kept for the next rev/reset'
@@ -463,6 +470,7 @@ class PolicyNode(Node):
             obs = self._observation(target)
             self.planner.submit(obs, 'splice', points=self.pending_points,
                                 seq=None if target is None else target.seq, new=self.pending_new, t=self.pending_t)
+            self._splice_timing = (self.pending_t, now)
             self.pending_points, self.pending_new, self.last_replan = None, False, now
         elif len(self.stream) <= self._lookahead() and not self.controller.done:
             self.planner.submit(self._observation())
@@ -493,6 +501,13 @@ class PolicyNode(Node):
         if result is None:
             return
         req = result.request
+        if req.kind == 'splice' and result.segment is not None:
+            arrived, submitted = getattr(self, '_splice_timing', (None, None))
+            if arrived is not None:
+                self.get_logger().info(
+                    f're-plan for new points: waited {1000 * (submitted - arrived):.0f} ms for the planner, '
+                    f'planned in {1000 * result.seconds:.0f} ms, collected {1000 * (time.monotonic() - arrived):.0f} ms '
+                    f'after the points arrived')
         if result.segment is not None:
             self.last_step_ms = 1000.0 * result.seconds
             (self.splice_seconds if req.kind == 'splice' else self.step_seconds).append(result.seconds)
@@ -536,10 +551,22 @@ class PolicyNode(Node):
         self.target_pub.publish(pose7_to_pose_stamped(target.pose, self.cfg.base_frame, stamp))
         self.gripper_pub.publish(Float64(data=float(target.opening_m)))
 
+    def _on_early_anchors(self, anchors, _ks):
+        """Planner thread: publish rev/anchors as soon as the global head is done (the local head
+        and the splice follow); a failure is reported by _publish_plan's own publish."""
+        try:
+            stamp = self.get_clock().now().to_msg()
+            self.anchors_pub.publish(viz.make_path(np.asarray(anchors)[:, :7], self.cfg.base_frame, stamp))
+            self._early_anchors = np.asarray(anchors)[:, :7].copy()
+        except Exception:  # noqa: BLE001 - e.g. the node is shutting down
+            self._early_anchors = None
+
     def _publish_plan(self, segment):
         stamp = self.get_clock().now().to_msg()
         anchors = np.asarray(segment.anchors)
-        self.anchors_pub.publish(viz.make_path(anchors[:, :7], self.cfg.base_frame, stamp))
+        early, self._early_anchors = getattr(self, '_early_anchors', None), None
+        if early is None or not np.array_equal(early, anchors[:, :7]):
+            self.anchors_pub.publish(viz.make_path(anchors[:, :7], self.cfg.base_frame, stamp))
         self._anchor_positions = anchors[:, :3]
         self._publish_markers(segment.k)
 

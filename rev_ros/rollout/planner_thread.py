@@ -10,7 +10,9 @@ a planning step:
               ('retargeted': no plan, the next step follows the moved points)
     'reset'   reset(obs), then set_referring_points        replaces the stream
 
-`configure(**attrs)` sets policy attributes (ddim_steps, tpp_every, interpolator) before the
+`preempt()` gives up a running 'step' (never a splice or a reset) at its next network call, so
+the re-plan for a new point starts at once (RevPolicy.abort; the policy's state stays as before
+the step). `configure(**attrs)` sets policy attributes (ddim_steps, tpp_every, interpolator) before the
 next request; `invalidate` drops the results of requests made before it. `on_result`, when given,
 is called on the worker thread as each result is ready (the node triggers a guard condition with
 it, so the result is collected at once instead of at the next timer tick).
@@ -19,6 +21,8 @@ import queue
 import threading
 import time
 from dataclasses import dataclass
+
+from rev_core.policy import PlanAborted
 
 
 @dataclass
@@ -37,7 +41,8 @@ class PlanRequest:
 @dataclass
 class PlanResult:
     """A finished request: its chunk [(pose7, opening_m), ...], the segment, the seconds it took,
-    and what setting the points did ('new', 'retargeted', 'cleared' or '')."""
+    and what setting the points did ('new', 'retargeted', 'cleared', '', or 'aborted' for a
+    preempted step)."""
 
     request: PlanRequest
     chunk: list
@@ -58,6 +63,8 @@ class PlannerThread:
         self.busy = False
         self.generation = 0
         self._settings = {}
+        self._abort = threading.Event()
+        self._running_kind = None  # kind of the request being planned, None when idle
         self.thread = threading.Thread(target=self._work, name='policy_planner', daemon=True)
         self.thread.start()
 
@@ -66,6 +73,13 @@ class PlannerThread:
         self.busy = True
         self.requests.put(PlanRequest(kind, obs, None if points is None else list(points), seq, self.generation,
                                       new, t))
+
+    def preempt(self) -> bool:
+        """Give up the running request if it is a 'step' (True if one was asked to stop)."""
+        if self._running_kind != 'step':
+            return False
+        self._abort.set()
+        return True
 
     def configure(self, **attrs) -> None:
         """Set policy attributes before the next request runs."""
@@ -76,7 +90,8 @@ class PlannerThread:
         self.generation += 1
 
     def poll(self) -> PlanResult | None:
-        """The result of a finished current-generation request, else None (errors re-raised)."""
+        """The result of a finished current-generation request, else None (errors re-raised; a
+        preempted step has no result)."""
         try:
             result, error = self.results.get_nowait()
         except queue.Empty:
@@ -84,6 +99,8 @@ class PlannerThread:
         self.busy = False
         if error is not None:
             raise error
+        if result.outcome == 'aborted':
+            return None
         return None if result.request.generation != self.generation else result
 
     def _apply_settings(self) -> None:
@@ -109,13 +126,21 @@ class PlannerThread:
             if req is None:
                 return
             start = time.perf_counter()
+            self._abort.clear()
+            self._running_kind = req.kind
+            if hasattr(self.controller.policy, 'abort'):
+                self.controller.policy.abort = self._abort.is_set
             try:
                 with self.lock:
                     result = self._run(req)
                 result.seconds = time.perf_counter() - start
                 self.results.put((result, None))
+            except PlanAborted:
+                self.results.put((PlanResult(req, [], None, time.perf_counter() - start, 'aborted'), None))
             except Exception as err:  # reported by the node, never kills the thread
                 self.results.put((PlanResult(req, [], None, time.perf_counter() - start), err))
+            finally:
+                self._running_kind = None
             self._notify()
 
     def _notify(self) -> None:
