@@ -166,11 +166,12 @@ class Driver:
         msg.header.stamp = self.node.get_clock().now().to_msg()
         self.states.publish(msg)
 
-    def spin_for(self, seconds: float, every=None, period: float = 1 / 30) -> None:
-        """Spin for `seconds`, calling every(t) each `period` s (t since the start of the call)."""
+    def spin_for(self, seconds: float, every=None, period: float = 1 / 30, until=None) -> None:
+        """Spin for `seconds` (or until until() holds), calling every(t) each `period` s (t since
+        the start of the call)."""
         start = time.monotonic()
         next_call = start
-        while (now := time.monotonic()) < start + seconds:
+        while (now := time.monotonic()) < start + seconds and not (until is not None and until()):
             if every is not None and now >= next_call:
                 every(now - start)
                 next_call += period
@@ -188,13 +189,7 @@ class Driver:
 
         A starved driver takes messages late, so the receive times it records lag the nodes.
         """
-        start = time.monotonic()
-        next_call = start
-        while (lag := self.lag_s()) is not None and lag > lag_s and (now := time.monotonic()) < start + max_s:
-            if every is not None and now >= next_call:
-                every(now - start)
-                next_call += period
-            self.executor.spin_once(timeout_sec=0.001)
+        self.spin_for(max_s, every, period, until=lambda: (lag := self.lag_s()) is None or lag <= lag_s)
         return self.lag_s()
 
     def wait_for(self, condition, timeout_s: float, procs=(), poke=None) -> bool:

@@ -70,11 +70,11 @@ class _Probe:
         from rev_msgs_py import qos, topics
         from rev_msgs_py.status import status_values
         self.node = Node('rev_bench_referring')
-        self.targets, self.anchors, self.tcp, self.ik = [], [], [], []
+        self.targets, self.anchors, self.tcp = [], [], []
+        self.ik = []  # (arrival time, rev/ik_status message, its status code)
         self.target_stamps = []  # header stamps of the targets (policy_node's clock at publishing)
         self.policy, self.task = {}, {}
         self._values = status_values
-        self.ik_codes = []  # (arrival time, rev/ik_status code)
         n = self.node
         n.create_subscription(PoseStamped, topics.TARGET_POSE, self._on_target, qos.COMMANDS)
         n.create_subscription(PathMsg, topics.ANCHORS, self._on_anchors, qos.LATCHED)
@@ -101,8 +101,12 @@ class _Probe:
         self.tcp.append((time.monotonic(), np.array([m.position.x, m.position.y, m.position.z])))
 
     def _on_ik(self, m):
-        self.ik.append((time.monotonic(), m.message))
-        self.ik_codes.append((time.monotonic(), self._values(m).get('status', '')))
+        self.ik.append((time.monotonic(), m.message, self._values(m).get('status', '')))
+
+    @property
+    def ik_codes(self) -> list:
+        """[(arrival time, rev/ik_status code)]."""
+        return [(t, code) for t, _, code in self.ik]
 
 
 def stale_stop_times(codes) -> list:
@@ -162,7 +166,7 @@ def _measure_point(probe, point, t_pub, t_end) -> dict:
     out['stale_stops'] = sum(1 for t in stale_stop_times(probe.ik_codes) if t_pub <= t <= t_end)
     cmd = np.array([p for _, p in targets])
     out['commanded_closest_cm'] = float(100 * np.min(np.linalg.norm(cmd - point, axis=1))) if len(cmd) else None
-    out['ik_statuses'] = sorted({text for t, text in probe.ik if t_pub <= t <= t_end})
+    out['ik_statuses'] = sorted({text for t, text, _ in probe.ik if t_pub <= t <= t_end})
     return out
 
 
