@@ -50,14 +50,14 @@ def test_on_anchors_sees_the_plan_before_the_local_head_runs(parts):
 
 
 class _SlowPolicy:
-    """Steps until `abort` says stop (then PlanAborted) or 2 s pass."""
+    """Steps until `abort` says stop (then PlanAborted) or `seconds` pass."""
 
-    def __init__(self):
-        self.abort, self.done, self.started = None, False, threading.Event()
+    def __init__(self, seconds):
+        self.abort, self.done, self.started, self.seconds = None, False, threading.Event(), seconds
 
     def step(self, _obs):
         self.started.set()
-        end = time.monotonic() + 2.0
+        end = time.monotonic() + self.seconds
         while time.monotonic() < end:
             if self.abort is not None and self.abort():
                 raise PlanAborted('given up')
@@ -66,8 +66,8 @@ class _SlowPolicy:
 
 
 class _Controller:
-    def __init__(self):
-        self.policy, self.last_segment, self.points = _SlowPolicy(), None, []
+    def __init__(self, seconds=1.0):
+        self.policy, self.last_segment, self.points = _SlowPolicy(seconds), None, []
 
     def next_chunk(self, obs):
         self.last_segment = self.policy.step(obs)
@@ -108,7 +108,7 @@ def test_preempt_gives_up_a_running_step_at_once():
 
 
 def test_preempt_while_idle_does_nothing():
-    planner = PlannerThread(_Controller())
+    planner = PlannerThread(_Controller(seconds=0.2))
     try:
         assert not planner.preempt()
         planner.submit(None, 'step')
