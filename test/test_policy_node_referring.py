@@ -157,6 +157,8 @@ def test_2_new_point_is_spliced_in_without_a_jump(user):
     steps = np.linalg.norm(np.diff(xyz, axis=0), axis=1)
     assert len(xyz) >= 30, 'the stream thinned out around the new point'
     assert np.max(steps) < 0.03, f'the commanded tcp jumped {np.max(steps):.3f} m between two targets'
+    replan_ms = float(_values(fake).get('last_replan_ms', 0.0))  # the re-plan's time, in the status
+    assert 0.0 < replan_ms < 1000.0 * (time.monotonic() - t1), replan_ms
 
 
 def test_3_path_points_get_increasing_slots(user):

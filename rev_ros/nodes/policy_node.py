@@ -183,6 +183,7 @@ class PolicyNode(Node):
         self.pass_at = {}             # target seq -> index of the point whose anchor it is
         self.step_index = 0
         self.last_step_ms = 0.0
+        self.last_replan_ms = 0.0    # new points -> their plan collected, the last time
         self.step_seconds = deque(maxlen=10)    # planning times of the last steps (adaptive lookahead)
         self.splice_seconds = deque(maxlen=10)  # and of the last re-plans for new points
         self.tcp_trace = []
@@ -504,6 +505,7 @@ class PolicyNode(Node):
         if req.kind == 'splice' and result.segment is not None:
             arrived, submitted = getattr(self, '_splice_timing', (None, None))
             if arrived is not None:
+                self.last_replan_ms = 1000.0 * (time.monotonic() - arrived)
                 self.get_logger().info(
                     f're-plan for new points: waited {1000 * (submitted - arrived):.0f} ms for the planner, '
                     f'planned in {1000 * result.seconds:.0f} ms, collected {1000 * (time.monotonic() - arrived):.0f} ms '
@@ -599,6 +601,7 @@ class PolicyNode(Node):
         points = [np.round(p, 4).tolist() for p in self.points]
         values = {
             'state': self.status.state, 'episode_step': self.step_index, 'last_step_ms': round(self.last_step_ms, 1),
+            'last_replan_ms': round(self.last_replan_ms, 1),
             'referring_point': '' if not points else points[0],
             'k': '' if not self.ks or self.ks[0] is None else self.ks[0],
             'referring_points': '' if not points else points,
