@@ -246,18 +246,25 @@ class RevPolicy:
             size = self.cfg.encoder.image_size
             obs = Observation(np.zeros((size, size, 3), dtype=np.uint8),
                               np.array([0.25, 0.0, 0.25, 0.0, 1.0, 0.0, 0.0]), 0.0)
-        names = ('_history', 'points', '_given', 'ks', '_restart', '_tpp_pending', '_steps', 'tpp_calls')
-        saved = {name: getattr(self, name) for name in names}
-        noise = self.generator.get_state()
+        saved, noise = self._snapshot(), self.generator.get_state()
         try:
             self.reset(obs.tcp_pose, obs.gripper)
             self.set_referring_points([np.asarray(obs.tcp_pose[:3], dtype=float) + [0.0, 0.0, 0.05]])
             self.step(obs)
         finally:
-            for name, value in saved.items():
-                setattr(self, name, value)
+            self._restore(saved)
             self.generator.set_state(noise)
         return time.perf_counter() - start
+
+    _STATE = ('_history', 'points', '_given', 'ks', '_restart', '_tpp_pending', '_steps', 'tpp_calls')
+
+    def _snapshot(self) -> dict:
+        """The episode state (history, points, slots, flags), copied, for `_restore`."""
+        return {name: list(v) if isinstance(v := getattr(self, name), list) else v for name in self._STATE}
+
+    def _restore(self, saved: dict) -> None:
+        for name, value in saved.items():
+            setattr(self, name, value)
 
     # ----------------------------------------------------------------- state
     @property
@@ -345,7 +352,7 @@ class RevPolicy:
     def step(self, obs: Observation) -> Segment:
         """Plan and return the next segment (a hold segment once `done`)."""
         t_start = time.perf_counter()
-        saved = (list(self._history), self._restart, self._steps, list(self.ks), self._tpp_pending, self.tpp_calls)
+        saved = self._snapshot()
         if self._restart or not self._history:
             self._history, self._restart, self._steps = [self._action(obs.tcp_pose, obs.gripper)], False, 0
         if self.done:
@@ -361,7 +368,7 @@ class RevPolicy:
                     self.on_anchors(self._wire(anchors), list(self.ks))
                 fine = self._timed(timings, 'interp_ms', self._interpolate, anchors, feat)
         except PlanAborted:  # as if the step had not been asked for
-            self._history, self._restart, self._steps, self.ks, self._tpp_pending, self.tpp_calls = saved
+            self._restore(saved)
             raise
         self._history.append(anchors[self.i + 1].copy())
         self._steps += 1
