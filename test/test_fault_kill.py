@@ -1,9 +1,10 @@
 """kill -9 mid-motion (issue 11): the arm is at rest within 0.5 s, every command stays within the
 limits, and the killed part, restarted, takes over without a jump.
 
-sim_bridge_node and ik_node track a circle of targets streamed by the test. The victim is the
-target source (a SIGKILLed policy_node: the stream stops dead), ik_node or sim_bridge_node; or
-a /sim/reset teleports the arm home while ik_node holds (the command ramps there, no jump).
+sim_bridge_node and ik_node track a circle of targets streamed by the test. The victim is
+ik_node or sim_bridge_node; or a /sim/reset teleports the arm home while ik_node holds (the
+command ramps there, no jump). The killed policy_node is test_fault_episode.py (the real node
+mid-episode); `rev bench faults` also runs the stand-in 'target_source' victim here.
 """
 import pytest
 
@@ -15,7 +16,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 REST_WITHIN_S = 0.5
 
 
-@pytest.mark.parametrize('victim', DISCONTINUITIES)
+@pytest.mark.parametrize('victim', [v for v in DISCONTINUITIES if v != 'target_source'])
 def test_kill_9_mid_motion(tmp_path, victim):
     result = kill_and_recover(victim, tmp_path)
     print(victim, {k: v for k, v in result.items() if k not in ('logs', 'problems')})

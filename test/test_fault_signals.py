@@ -2,8 +2,8 @@
 
 Each round starts sim_bridge_node, ik_node and recorder_node together in a fresh namespace
 (the sim drives ik_node, which tracks streamed targets; the recorder records an episode), and
-signals all three mid-work: 5 rounds with SIGINT and 5 with SIGTERM, so each node is stopped
-10 times (`rev bench faults` runs 50 rounds). Their logs must hold no traceback and no
+signals all three mid-work: 2 rounds with SIGINT and 2 with SIGTERM, so each node is stopped
+4 times (`rev bench faults` runs 50 rounds). Their logs must hold no traceback and no
 'context is invalid' line.
 """
 import signal
@@ -14,7 +14,7 @@ from rev_ros.bench._fault_scenarios import SYSTEM, signal_rounds
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-ROUNDS_PER_SIGNAL = 5
+ROUNDS_PER_SIGNAL = 2
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])

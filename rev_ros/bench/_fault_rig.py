@@ -82,13 +82,17 @@ class NodeProcess:
         self.proc.wait()
 
 
-def launch(name: str, ns: str, log_dir, params=()) -> NodeProcess:
-    """Start node `name` (a key of MODULES) in namespace `ns`, logging to log_dir/<name>_<n>.log."""
+def launch(name: str, ns: str, log_dir, params=(), lean: bool = True) -> NodeProcess:
+    """Start node `name` (a key of MODULES) in namespace `ns`, logging to log_dir/<name>_<n>.log.
+
+    lean: the simulator runs a small, slow camera without depth (SIM_PARAMS), which is all the
+    arm-side scenarios need; False for a stack with policy_node.
+    """
     log_dir = Path(log_dir)
     log_dir.mkdir(parents=True, exist_ok=True)
     log_path = log_dir / f'{name}{ns.replace("/", "_")}_{time.monotonic_ns()}.log'
     args = ['-r', f'__ns:={ns}']
-    if name == 'sim_bridge_node':
+    if name == 'sim_bridge_node' and lean:
         params = SIM_PARAMS + tuple(params)
     for p in params:
         args += ['-p', p]

@@ -4,7 +4,10 @@ The long version of test/test_fault_*.py: `--messages` mixed valid / hostile mes
 subscribed topic of ik_node, sim_bridge_node, recorder_node and policy_node (the latter in the
 full stack: referring points and paths, images, joint states); `--rounds` rounds that start the
 three nodes together and stop them mid-work with SIGINT / SIGTERM (alternating); one kill -9
-mid-motion of the target source, ik_node and sim_bridge_node each. Figures: node exits,
+mid-motion of the target source, ik_node and sim_bridge_node each. In the full stack
+(`_fault_episodes`, the bundled pick_place checkpoint, seed 1000): `--policy-rounds` SIGINT /
+SIGTERM stops of policy_node mid-episode, and one kill -9 mid-episode of each of its four
+nodes, restarted, followed by an episode (/sim/reset + /rev/reset) that must succeed. Figures: node exits,
 traceback lines, NaN commands, limit violations of ik_node's joint_ctrl_single stream (position,
 velocity, acceleration by finite differences at 200 Hz with 2 % tolerance, gripper range and
 speed), clean signal stops, time to rest after a kill, and the machine load while it ran.
@@ -15,6 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from rev_ros.bench._fault_episodes import STACK, kill_mid_episode, policy_signal_rounds
 from rev_ros.bench._fault_rig import VIOLATION_KEYS
 from rev_ros.bench._fault_scenarios import (SYSTEM, VICTIMS, fuzz_ik_node, fuzz_policy_node, fuzz_recorder,
                                             fuzz_sim_bridge, kill_and_recover, signal_rounds)
@@ -26,6 +30,8 @@ def add_arguments(parser) -> None:
     """Options of `rev bench faults`."""
     parser.add_argument('--messages', type=int, default=10_000, help='messages per subscribed topic')
     parser.add_argument('--rounds', type=int, default=50, help='signal rounds (all three nodes each)')
+    parser.add_argument('--policy-rounds', type=int, default=50,
+                        help='SIGINT / SIGTERM stops of policy_node mid-episode (full stack)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the message generator')
     parser.add_argument('--no-kill', action='store_true', help='skip the kill -9 scenarios')
     parser.add_argument('--logs', default=None, help='folder for node logs (default: a temp folder)')
@@ -57,19 +63,42 @@ def _fuzz(n: int, seed: int, logs) -> dict:
     return out
 
 
-def _totals(fuzz: dict, signals: dict, kills: dict) -> dict:
+def _episodes(args, logs) -> dict:
+    """policy_node signal rounds and kill -9 mid-episode of each stack node (full stack)."""
+    from rev_ros.demo.episode import sample_via_point
+    from rev_ros.paths import checkpoint_path
+    checkpoint, point = checkpoint_path('pick_place'), sample_via_point('pick_place', 1000)[0]
+    out = {'policy_signals': policy_signal_rounds(args.policy_rounds, logs, checkpoint, point)}
+    out['policy_signals']['arm_nodes'].pop('logs', None)
+    if not args.no_kill:
+        out['kill_9'] = {v: kill_mid_episode(v, logs, checkpoint, point) for v in STACK}
+        for k in out['kill_9'].values():
+            k.pop('logs', None)
+    return out
+
+
+def _totals(fuzz: dict, signals: dict, kills: dict, episodes: dict) -> dict:
+    ep_kills = episodes.get('kill_9', {})
     streams = [fuzz['ik_node']['commands'], fuzz['policy_node']['commands']] + [
-        k['commands'] for k in kills.values() if 'commands' in k]
+        k['commands'] for k in list(kills.values()) + list(ep_kills.values()) if 'commands' in k]
+    pol = episodes['policy_signals']
     return {
         'node_exits': sum(f['exited'] for f in fuzz.values()),
         'tracebacks': sum(f['traceback_lines'] for f in fuzz.values())
         + sum(len(f['problems']) for f in signals['failures'])
-        + sum(len(lines) for k in kills.values() for lines in k.get('problems', {}).values()),
+        + sum(len(lines) for k in list(kills.values()) + list(ep_kills.values())
+              for lines in k.get('problems', {}).values())
+        + sum(len(f.get('problems', [])) for f in pol['failures']),
         'kill_9_exit_codes_nonzero': sum(code != 0 for k in kills.values()
                                          for code in k.get('exit_codes', {}).values()),
         'nan_commands': sum(c['nan'] for c in streams),
         'limit_violations': {k: sum(c[k] for c in streams) for k in VIOLATION_KEYS if k != 'nan'},
-        'clean_signal_stops': {n: f'{signals["clean"][n]}/{signals["rounds"]}' for n in SYSTEM},
+        'clean_signal_stops': {**{n: f'{signals["clean"][n]}/{signals["rounds"]}' for n in SYSTEM},
+                               'policy_node': f'{pol["clean"]}/{pol["rounds"]}'},
+        'kill_9_mid_episode': {v: {'rest_s': k.get('rest_s'), 'episode_continued': k.get('episode_continued'),
+                                   'episode_after_restart': k.get('episode_after_restart'),
+                                   'exit_codes_nonzero': sum(c != 0 for c in k.get('exit_codes', {}).values())}
+                               for v, k in ep_kills.items()},
     }
 
 
@@ -82,7 +111,9 @@ def run(args) -> int:
     kills = {} if args.no_kill else {v: kill_and_recover(v, logs) for v in VICTIMS}
     for k in kills.values():
         k.pop('logs', None)
-    figures = {'totals': _totals(fuzz, signals, kills), 'fuzz': fuzz, 'signals': signals, 'kill_9': kills,
+    episodes = _episodes(args, logs)
+    figures = {'totals': _totals(fuzz, signals, kills, episodes), 'fuzz': fuzz, 'signals': signals,
+               'kill_9': kills, 'full_stack': episodes,
                'machine': {'cpus': os.cpu_count(), 'load_avg_start': load_start,
                            'load_avg_end': os.getloadavg()},
                'wall_s': round(time.perf_counter() - start, 1), 'logs': str(logs),

@@ -1,0 +1,189 @@
+"""Fault scenarios of the whole stack mid-episode (sim_bridge_node, ik_node, policy_node,
+recorder_node in one namespace): kill -9 of one node, restart, and an episode that succeeds
+after it; SIGINT / SIGTERM of policy_node while it plans and streams.
+
+Used by `rev bench faults` (long versions) and test/test_fault_episode.py,
+test/test_policy_node_signals.py (short ones). Every process a scenario starts is stopped
+whatever happens; node logs are scanned for tracebacks (`_fault_rig.PROBLEM_MARKERS`).
+"""
+import signal
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PointStamped
+from std_srvs.srv import Trigger
+
+from rev_msgs_py import qos, topics
+from rev_msgs_py.geometry import make_point_stamped
+from rev_msgs_py.status import status_values
+from rev_ros.bench._fault_rig import Driver, command_violations, fresh_namespace, launch
+from rev_ros.bench._fault_scenarios import STARTUP_S, _command_rest_time, _finish, _rest_time
+
+STACK = ('sim_bridge_node', 'ik_node', 'policy_node', 'recorder_node')
+EPISODE_TIMEOUT_S = 150.0  # one pick_place episode through the nodes on a loaded 2-core machine
+MOVING_RAD_S = 0.05  # the arm counts as moving mid-episode above this joint speed
+
+
+class EpisodeDriver(Driver):
+    """Driver that also runs episodes: the referring point, the two resets, policy and task status."""
+
+    def __init__(self, ns: str):
+        super().__init__(ns)
+        n = self.node
+        self.policy_status, self.task_status = {}, {}
+        self.policy_stamp = 0.0  # receive time of the last policy status
+        n.create_subscription(DiagnosticStatus, f'{ns}/{topics.POLICY_STATUS}', self._on_policy, qos.LATCHED)
+        n.create_subscription(DiagnosticStatus, f'{ns}/{topics.TASK_STATUS}', self._on_task, qos.LATCHED)
+        self.point = n.create_publisher(PointStamped, f'{ns}/{topics.REFERRING_POINT}', qos.COMMANDS)
+        self.clients = {name: n.create_client(Trigger, f'{ns}/{srv}')
+                        for name, srv in (('sim', topics.SIM_RESET), ('policy', topics.POLICY_RESET))}
+
+    def _on_policy(self, msg) -> None:
+        self.policy_status, self.policy_stamp = status_values(msg), time.monotonic()
+
+    def _on_task(self, msg) -> None:
+        self.task_status = status_values(msg)
+
+    def state(self) -> str:
+        return str(self.policy_status.get('state', ''))
+
+    def call(self, which: str, timeout_s: float = 20.0) -> str:
+        """Call /sim/reset ('sim') or /rev/reset ('policy'); the reply's message ('' on time-out)."""
+        client = self.clients[which]
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            return ''
+        future = client.call_async(Trigger.Request())
+        end = time.monotonic() + timeout_s
+        while not future.done() and time.monotonic() < end:
+            self.spin_for(0.05)
+        return future.result().message if future.done() and future.result() is not None else ''
+
+    def start_episode(self, point) -> bool:
+        """Reset the sim, then the policy, then publish `point` (3,); True when the policy runs."""
+        self.task_status = {}
+        self.call('sim')
+        self.spin_for(0.5)
+        self.call('policy')
+        self.point.publish(make_point_stamped(point, topics.BASE_FRAME, self.node.get_clock().now().to_msg()))
+        return self.wait_for(lambda: self.state() == 'running', 30.0)
+
+    def success(self) -> bool:
+        value = self.task_status.get('success_so_far', self.task_status.get('success', 'False'))
+        return str(value).lower() == 'true'
+
+    def moving(self) -> bool:
+        return bool(self.rec.states) and float(np.max(np.abs(self.rec.states[-1][2]))) > MOVING_RAD_S
+
+
+def launch_stack(ns: str, log_dir, checkpoint, task: str, seed: int, nodes=STACK) -> dict:
+    """Start `nodes` of the full stack in `ns` (the sim at its real camera, with its clock)."""
+    params = {'sim_bridge_node': (f'task:={task}', f'seed:={seed}', 'publish_clock:=true'),
+              'ik_node': (),
+              'policy_node': (f'checkpoint:={checkpoint}', 'auto_start:=false'),
+              'recorder_node': (f'out_dir:={log_dir}/bags{ns.replace("/", "_")}', 'auto_start:=true')}
+    return {n: launch(n, ns, log_dir, params[n], lean=False) for n in nodes}
+
+
+def _ready(driver) -> bool:
+    return driver.state() in ('ready', 'done') and bool(driver.task_status) and len(driver.rec.states) > 10
+
+
+def kill_mid_episode(victim: str, log_dir, checkpoint, point, task: str = 'pick_place', seed: int = 1000,
+                     run_s: float = 2.5, after_s: float = 1.5) -> dict:
+    """Run an episode through the stack, SIGKILL `victim` `run_s` s into it, restart it after
+    `after_s`, then start a fresh episode with /sim/reset + /rev/reset and the same point.
+
+    Returns:
+        {'victim', 'moving_at_kill', 'rest_s' (simulated s from the kill until the arm is at rest;
+        None for sim_bridge_node, whose arm died with it, and for recorder_node, whose loss must
+        not stop the arm), 'episode_continued' (recorder_node: the policy kept running),
+        'episode_after_restart': {'done', 'success', 'wall_s'}, 'commands': command_violations
+        (the worst ik_node process), 'exit_codes', 'problems' (processes not killed)}.
+    """
+    ns = fresh_namespace(f'ep_kill_{victim}')
+    procs = launch_stack(ns, log_dir, checkpoint, task, seed)
+    driver = EpisodeDriver(ns)
+    result = {'victim': victim}
+    try:
+        if not driver.wait_for(lambda: _ready(driver), 2 * STARTUP_S, list(procs.values())):
+            raise RuntimeError(f'stack did not start: {[p.output()[-400:] for p in procs.values()]}')
+        result['episode_started'] = driver.start_episode(point)
+        driver.spin_for(run_s)
+        result['driver_lag_s'] = driver.catch_up(2.0)
+        result['moving_at_kill'] = driver.moving()
+        t_kill, t_kill_wall = time.monotonic(), time.time()
+        n_before = len(driver.rec.commands)
+        procs[victim].kill()
+        driver.spin_for(after_s)
+        if victim in ('policy_node', 'ik_node'):
+            result['rest_s'] = _rest_time(driver.rec.states, driver.rec.state_stamps, t_kill)
+            result['command_rest_s'] = _command_rest_time(driver.rec.commands, driver.rec.command_stamps, t_kill_wall)
+        if victim == 'recorder_node':
+            result['episode_continued'] = driver.state() in ('running', 'done') and driver.policy_stamp > t_kill
+        t_restart = time.monotonic()
+        procs[victim] = launch_stack(ns, log_dir, checkpoint, task, seed, (victim,))[victim]
+        driver.wait_for(lambda: _ready(driver) and driver.policy_stamp > t_restart
+                        and any(t > t_restart for t, *_ in driver.rec.states), 2 * STARTUP_S, list(procs.values()))
+        start = time.monotonic()
+        started = driver.start_episode(point)
+        done = started and driver.wait_for(lambda: driver.state() == 'done', EPISODE_TIMEOUT_S, list(procs.values()))
+        driver.spin_for(1.5)  # the arm settles, the last task status arrives
+        result['episode_after_restart'] = {'done': bool(done), 'success': driver.success(),
+                                           'wall_s': round(time.monotonic() - start, 1)}
+        result['commands'] = _worst_stream(driver.rec.commands, n_before if victim == 'ik_node' else None)
+    finally:
+        stopped = _finish(list(procs.values()), driver)
+    return {**result, **stopped}
+
+
+def _worst_stream(commands, split=None) -> dict:
+    """command_violations of the command stream (split at `split`: two ik_node processes)."""
+    q = [c for _t, c in commands]
+    parts = [q] if split is None else [q[:split], q[split:]]
+    checks = [command_violations(p) for p in parts if len(p) > 2]
+    return max(checks, key=lambda c: sum(v for k, v in c.items() if isinstance(v, int) and k != 'messages'))
+
+
+def policy_signal_rounds(rounds: int, log_dir, checkpoint, point, task: str = 'pick_place', seed: int = 1000,
+                         work_s: float = 0.5) -> dict:
+    """policy_node stopped mid-episode: the sim and ik_node keep running, each round starts a
+    fresh policy_node, starts an episode with `point`, lets it plan and stream for `work_s` and
+    sends SIGINT / SIGTERM (alternating).
+
+    Returns:
+        {'rounds', 'clean' (exit 0, no problem line, the episode ran before the signal),
+         'failures': [{'round', 'signal', 'exit_code', 'running', 'problems', 'log'}]}.
+    """
+    ns = fresh_namespace('policy_sig')
+    arm = launch_stack(ns, log_dir, checkpoint, task, seed, ('sim_bridge_node', 'ik_node'))
+    driver = EpisodeDriver(ns)
+    clean, failures = 0, []
+    try:
+        for k in range(rounds):
+            sig = (signal.SIGINT, signal.SIGTERM)[k % 2]
+            t_start = time.monotonic()
+            proc = launch_stack(ns, log_dir, checkpoint, task, seed, ('policy_node',))['policy_node']
+            up = driver.wait_for(lambda: driver.policy_stamp > t_start and driver.state() == 'ready',
+                                 2 * STARTUP_S, [proc, *arm.values()])
+            running = up and _start_without_reset(driver, point)
+            driver.spin_for(work_s)
+            code = proc.stop(sig)
+            problems = proc.problems()
+            if running and code == 0 and not problems:
+                clean += 1
+            else:
+                failures.append({'round': k, 'signal': sig.name, 'exit_code': code, 'running': running,
+                                 'problems': problems[:5], 'log': str(proc.log_path)})
+            if any(not p.alive() for p in arm.values()):
+                failures.append({'round': k, 'arm_nodes_exited': [n for n, p in arm.items() if not p.alive()]})
+                break
+    finally:
+        stopped = _finish(list(arm.values()), driver)
+    return {'rounds': rounds, 'clean': clean, 'failures': failures, 'arm_nodes': stopped}
+
+
+def _start_without_reset(driver, point) -> bool:
+    """A fresh policy_node waits in 'ready' for a point: publish it, True once it runs."""
+    driver.point.publish(make_point_stamped(point, topics.BASE_FRAME, driver.node.get_clock().now().to_msg()))
+    return driver.wait_for(lambda: driver.state() == 'running', 30.0)
