@@ -20,6 +20,10 @@ class SimBridgeConfig:
         publish_depth: publish the depth image.
         publish_clock: publish simulated time on /clock and stamp messages with it.
         warn_throttle_s: minimum seconds between repeated warnings.
+        reset_capture_rad: after a start or a /sim/reset (the arm teleported to its start pose)
+            the arm holds that pose until a joint command comes within this of it on every
+            joint, rad: a command source still holding the old pose must ramp to the new one
+            (ik_node resyncs) instead of swinging the arm back through the scene.
         joint_ctrl_topic: command input (vendor joint_ctrl_single).
         joint_states_topic: arm + gripper state output.
         joint_states_single_topic: vendor-style state output (joint0..joint6).
@@ -47,6 +51,7 @@ class SimBridgeConfig:
     publish_depth: bool = True
     publish_clock: bool = False
     warn_throttle_s: float = 2.0
+    reset_capture_rad: float = 0.05
     joint_ctrl_topic: str = 'joint_ctrl_single'
     joint_states_topic: str = 'joint_states'
     joint_states_single_topic: str = 'joint_states_single'
@@ -64,5 +69,7 @@ class SimBridgeConfig:
         for name in ('physics_hz', 'joint_state_hz', 'camera_hz', 'status_hz'):
             if getattr(self, name) <= 0:
                 raise ValueError(f'{name} must be positive')
+        if self.reset_capture_rad <= 0:
+            raise ValueError('reset_capture_rad must be positive')
         if self.steps_per_tick < 1 or self.max_catch_up_steps < self.steps_per_tick:
             raise ValueError('need 1 <= steps_per_tick <= max_catch_up_steps')

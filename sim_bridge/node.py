@@ -50,7 +50,7 @@ READ_ONLY = ('physics_hz', 'steps_per_tick', 'camera_width', 'camera_height', 'p
              'camera_frame') + tuple(f.name for f in dataclasses.fields(SimBridgeConfig)
                                      if f.name.endswith(('_topic', '_service')))
 RANGES = {'joint_state_hz': (1.0, 1000.0), 'camera_hz': (0.5, 120.0), 'status_hz': (0.1, 100.0),
-          'warn_throttle_s': (0.0, 60.0), 'max_catch_up_steps': (1, 10000)}
+          'warn_throttle_s': (0.0, 60.0), 'max_catch_up_steps': (1, 10000), 'reset_capture_rad': (1e-4, 3.2)}
 RATE_TIMERS = {'joint_state_hz': '_publish_state', 'camera_hz': '_publish_camera', 'status_hz': '_publish_status'}
 
 
@@ -98,6 +98,7 @@ class SimBridgeNode(Node):
         self.seed = int(seed)
         self.success_so_far = False
         self._wall_start = time.monotonic()
+        self._captured = False  # commands are applied once one comes within reset_capture_rad
 
     def _on_physics(self) -> None:
         due = int((time.monotonic() - self._wall_start) * self.cfg.physics_hz) - self.world.steps
@@ -127,7 +128,21 @@ class SimBridgeNode(Node):
             return
         if cmd.clamped:
             self._warn('clamped', cmd.message)
+        if not self._captured and not self._capture(cmd.q7):
+            return
         self.world.apply_command(cmd.q7)
+
+    def _capture(self, q7) -> bool:
+        """After a start or reset: True once a command is within reset_capture_rad of the arm's
+        start pose on every joint (from then on every valid command is applied)."""
+        start = self.world.state().q6
+        off = float(np.max(np.abs(np.asarray(q7[:6], dtype=float) - start)))
+        self._captured = off <= self.cfg.reset_capture_rad
+        if not self._captured:
+            self._warn('capture', f'holding the arm at its start pose after a start or reset: the joint command is {off:.3f} rad '
+                                  f'away (more than reset_capture_rad {self.cfg.reset_capture_rad} rad); waiting for '
+                                  f'the command source to ramp to the measured joints')
+        return self._captured
 
     def _on_reset(self, request, response):
         task = self.get_parameter('task').value

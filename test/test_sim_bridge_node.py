@@ -83,7 +83,9 @@ def test_bridge_rejects_bad_commands_and_follows_good(bridge, limits):
     goal = home.copy()
     goal[0], goal[6] = 0.3, 0.02
     n_before = len(got.joints)
-    pub.publish(command(goal))
+    for w in np.linspace(0.0, 1.0, 30):  # a ramp from the start pose, as a command source sends it
+        pub.publish(command(home + w * (goal - home)))
+        spin_until(node, lambda: False, 0.02)
     followed = spin_until(node, lambda: abs(got.joints[-1].position[0] - 0.3) < 0.01
                           and abs(got.joints[-1].position[6] - 0.02) < 0.003, 10.0)
     assert proc.poll() is None, 'bridge died'
@@ -105,6 +107,20 @@ def test_bridge_reset_service(bridge):
     got = Collector(node)
     assert spin_until(node, lambda: len(got.joints) > 2, 10.0)
     assert abs(got.joints[-1].position[0]) < 0.02  # back at home (joint1 = 0)
+    home = np.array(got.joints[-1].position)
+    # a command source still holding a pose 0.3 rad away must not swing the reset arm back there
+    pub = node.create_publisher(JointState, 'joint_ctrl_single', qos.COMMANDS)
+    assert spin_until(node, lambda: pub.get_subscription_count() > 0, 10.0)
+    away = home.copy()
+    away[0] = 0.3
+    for _ in range(40):
+        pub.publish(command(away))
+        spin_until(node, lambda: False, 0.025)
+    assert max(abs(m.position[0]) for m in got.joints) < 0.02, 'the arm left its reset pose for a far command'
+    for w in np.linspace(0.0, 1.0, 30):  # ramping from the reset pose is followed
+        pub.publish(command(home + w * (away - home)))
+        spin_until(node, lambda: False, 0.02)
+    assert spin_until(node, lambda: abs(got.joints[-1].position[0] - 0.3) < 0.01, 10.0), got.joints[-1].position
     assert proc.poll() is None
 
 

@@ -16,6 +16,7 @@ sim_bridge_node:
     publish_depth: true
     publish_clock: false
     warn_throttle_s: 2.0
+    reset_capture_rad: 0.05
     joint_ctrl_topic: "joint_ctrl_single"
     joint_states_topic: "joint_states"
     joint_states_single_topic: "joint_states_single"

@@ -43,6 +43,7 @@ from rev_msgs_py.geometry import point_stamped_to_referring_point, pose7_to_pose
 from rev_msgs_py.image import to_rgb
 from rev_msgs_py.joint_state import joint_positions
 from rev_msgs_py.status import make_status
+from rev_msgs_py.time import stamp_to_seconds
 from rev_ros.arm import robot
 from rev_msgs_py.params import declare_from_dataclass, watch_parameters
 from rev_ros.nodes.params import run_node
@@ -73,6 +74,11 @@ class LiveObservation:
 READY_HINT = 'call rev/reset or publish a referring point to start'
 
 
+# measured joints faster than this multiple of the command speed limits (config/motion_limits.yaml)
+# between two stamped joint states teleported; slower is motion this node missed while busy
+TELEPORT_SPEED_RATIO = 1.25
+IK_RESYNCING = 'resyncing'  # ik_node's status while its command ramps to the measured joints
+IK_STATUS_FRESH_S = 1.5  # a 'resyncing' status older than this no longer holds (ik_node repeats it)
 PATH_BYTES_PER_POSE = 256  # a serialised PoseStamped is ~80 bytes plus its frame_id
 
 
@@ -94,6 +100,8 @@ class PolicyNode(Node):
         # the same plausibility gate as ik_node: a forged or impossible state never becomes the
         # pose an episode restarts from or a hold target
         self.joint_gate = JointStateGate(self.kin.lower, self.kin.upper, robot.ARM_MAX_VELOCITY)
+        from rev_ros.arm.motion import load_motion_limits
+        self.max_joint_speed = np.asarray(load_motion_limits().max_velocity, dtype=float)
         self.controller = PolicyController(policy or self._load_policy(), self._controller_config(self.cfg))
         self.controller.policy.retarget_m = self.cfg.retarget_m
         self._warm_up(self.controller.policy)
@@ -165,6 +173,8 @@ class PolicyNode(Node):
         self.tcp_pose = None
         self.q6 = None
         self.last_joint_time = None
+        self.last_joint_stamp = None  # header stamp of the last accepted joint state, s
+        self.ik_state, self.ik_state_time = '', None  # ik_node's last status word and its receive time
         self.gripper_m = robot.GRIPPER_MAX_M
         self.stream = TargetStream()
         self.status = StatusBoard()
@@ -195,6 +205,7 @@ class PolicyNode(Node):
         self.create_subscription(Image, cfg.image_topic, self._on_image, qos.SENSOR_DATA)
         self.create_subscription(JointState, cfg.joint_states_topic, self._on_joint_state, qos.STATE)
         self.create_subscription(PointStamped, cfg.referring_point_topic, self._on_point, qos.COMMANDS)
+        self.create_subscription(DiagnosticStatus, cfg.ik_status_topic, self._on_ik_status, qos.LATCHED)
         self.create_subscription(Path, cfg.referring_path_topic, self._on_path_bytes, qos.COMMANDS, raw=True)
         self.depth_input = None  # depth + camera_info only for checkpoints that observe point clouds
         if getattr(getattr(self.controller.policy, 'cfg', None), 'encoder', None) is not None \
@@ -224,6 +235,22 @@ class PolicyNode(Node):
             return
         self.last_image_time = time.monotonic()
 
+    def _on_ik_status(self, msg: DiagnosticStatus) -> None:
+        """Keep ik_node's servo status word ('resyncing' holds the episode, see _hold_reason)."""
+        word = next((kv.value for kv in msg.values if kv.key == 'status'), '')
+        self.ik_state, self.ik_state_time = str(word)[:64], time.monotonic()
+
+    def _teleported(self, q, stamp_s: float) -> bool:
+        """True when the move from the last accepted joints to q (6,) rad is a teleport (a reset,
+        a restarted driver), not motion this node missed while it was busy (its executor starved
+        on a loaded machine): by the states' own stamps, some joint moved faster than
+        TELEPORT_SPEED_RATIO times its command speed limit, or the stamps give no usable time
+        (unstamped, or the clock went back, as a restarted simulator's does)."""
+        dt = None if self.last_joint_stamp is None or self.q6 is None else stamp_s - self.last_joint_stamp
+        if dt is None or dt <= 0.0:
+            return True
+        return float(np.max(np.abs(q - self.q6) / self.max_joint_speed)) / dt > TELEPORT_SPEED_RATIO
+
     def _on_joint_state(self, msg: JointState):
         try:
             q = joint_positions(msg, robot.ARM_JOINTS)
@@ -237,11 +264,13 @@ class PolicyNode(Node):
                 self._warn(f'joint state rejected: {verdict.reason}', key='joint_state')
             return
         tcp = self.kin.fk(q).as_vector()
+        stamp = stamp_to_seconds(msg.header.stamp)
         if self.tcp_pose is not None and self.episode_active:
             jump = float(np.linalg.norm(tcp[:3] - self.tcp_pose[:3]))
-            if jump > self.cfg.arm_jump_m:
+            if jump > self.cfg.arm_jump_m and self._teleported(np.asarray(q, dtype=float), stamp):
                 self.restart_reason = f'the arm jumped {jump * 100:.1f} cm (reset or restart)'
         self.tcp_pose, self.q6, self.last_joint_time = tcp, np.asarray(q, dtype=float), time.monotonic()
+        self.last_joint_stamp = stamp
         if gripper is not None and np.isfinite(gripper):
             self.gripper_m = float(gripper)
         now = time.monotonic()
@@ -392,6 +421,9 @@ class PolicyNode(Node):
             return 'holding_stale_joint_states', f'no joint states for {self.cfg.joint_state_timeout_s} s: holding'
         if self.ik_seen and self.count_publishers(self.cfg.ik_status_topic) == 0:
             return 'holding_arm_side_gone', 'ik_node is gone (no rev/ik_status publisher): holding'
+        if self.ik_state == IK_RESYNCING and now - self.ik_state_time <= IK_STATUS_FRESH_S:
+            return 'holding_arm_resyncing', ('ik_node is ramping its command to the measured joints (a reset or '
+                                             'a restart): holding until it is done')
         if self.last_image_time is None or now - self.last_image_time > self.cfg.camera_timeout_s:
             return 'holding_stale_camera', f'no camera image for {self.cfg.camera_timeout_s} s: holding the arm'
         if self.depth_input is not None:
