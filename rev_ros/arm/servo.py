@@ -45,6 +45,7 @@ STATUS_UNREACHABLE = 'unreachable'
 STATUS_INVALID_INPUT = 'invalid_input'
 STATUS_OUT_OF_WORKSPACE = 'out_of_workspace'
 STATUS_RESYNCING = 'resyncing'
+STATE_GAP_S = 0.5  # joint states resuming after a longer silence are checked against the command
 STATUSES = (STATUS_OK, STATUS_STALE_STOPPING, STATUS_HOLDING, STATUS_JOINT_BOUND,
             STATUS_NEAR_SINGULARITY, STATUS_UNREACHABLE, STATUS_INVALID_INPUT,
             STATUS_OUT_OF_WORKSPACE, STATUS_RESYNCING)
@@ -177,6 +178,7 @@ class ArmServo:
         self._vff_max = self.cfg.feedforward_scale * np.asarray(self.limits.max_velocity)
         self.gate = JointStateGate(self.kin.lower, self.kin.upper, robot.ARM_MAX_VELOCITY)
         self.started = False  # True once observe_joints() (or reset()) gave a start state
+        self._last_state_s = None  # receive time of the last accepted joint state, s
         self.reset(robot.HOME_Q)
         self.started = False
 
@@ -236,6 +238,9 @@ class ArmServo:
             p, quat = self._parse(position, quat_xyzw, stamp_s, frame_id)
         except (TypeError, ValueError) as err:
             return self._reject(STATUS_INVALID_INPUT, str(err), _as_float(stamp_s))
+        if self.resyncing:  # align with the measured arm first; the stream's next target is taken after
+            return TargetVerdict(False, STATUS_RESYNCING, 'target deferred: the command is still ramping to '
+                                                          'the measured joints')
         if np.any(p < self._ws_min) or np.any(p > self._ws_max):
             return self._reject(STATUS_OUT_OF_WORKSPACE,
                                 f'target {np.round(p, 3).tolist()} outside workspace box '
@@ -366,11 +371,21 @@ class ArmServo:
         if not verdict.accepted:
             return verdict
         q = np.asarray(q_measured, dtype=float)
+        gap = self._last_state_s is not None and float(now_s) - self._last_state_s > STATE_GAP_S
+        self._last_state_s = float(now_s)
         if not self.started:
             self.reset(q)
-        elif self._holding_far_from(q):
-            self.resync(q, verdict.reason or 'measured joints moved away while holding')
+        elif self._holding_far_from(q) or ((verdict.jumped or gap) and self._command_far_from(q)):
+            reason = verdict.reason or ('joint states resumed after a gap, away from the command' if gap
+                                        else 'measured joints moved away while holding')
+            self.resync(q, reason)
         return verdict
+
+    def _command_far_from(self, q) -> bool:
+        """A confirmed discontinuity, or joint states resuming after more than STATE_GAP_S (a
+        driver or simulator restarted under a moving command): the command is farther than
+        resync_threshold_rad from the arm."""
+        return not self.resyncing and float(np.max(np.abs(q - self.generator.q))) > self.cfg.resync_threshold_rad
 
     def _holding_far_from(self, q) -> bool:
         gen = self.generator
@@ -379,7 +394,8 @@ class ArmServo:
 
     def resync(self, q_measured, reason: str = 'resync') -> None:
         """Ramp the command from its current state to measured joints (6,) rad within the limits;
-        forget the target (a new one takes over at once)."""
+        forget the target. Targets are deferred until the ramp is there (set_target answers
+        'resyncing'), so the arm is commanded from where it is, never back to the old pose."""
         q = np.clip(np.asarray(q_measured, dtype=float), self.generator.lower, self.generator.upper)
         self.generator.set_target(q)
         self.q_goal = q.copy()
