@@ -5,6 +5,7 @@ Each sub-command module exposes `add_parser(subparsers)` that registers its pars
 """
 import argparse
 import importlib
+import os
 import sys
 
 SUBCOMMANDS = ('info', 'demo', 'record_demos', 'train', 'eval', 'report', 'bench')
@@ -26,7 +27,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    """Parse argv and run the chosen sub-command."""
+    """Parse argv and run the chosen sub-command. DDS traffic of every sub-command (the demo, the
+    node benchmarks, `rev eval --ros`) stays on this machine unless the user set
+    ROS_AUTOMATIC_DISCOVERY_RANGE."""
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     args = build_parser().parse_args(argv)
     return int(args.func(args) or 0)
 

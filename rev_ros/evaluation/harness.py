@@ -8,7 +8,8 @@ Methods (all through the same PolicyController and ArmServo, built by rev_core.m
     rev                   ReV (LDH), TPP once per point
     linear, cubic, min_snap   the LDH replaced by interpolation
     rev_tpp1/2/4          TPP re-run every 1, 2, 4 anchor steps
-    none                  the ReV checkpoint with the point withheld (RePR floor)
+    none                  the ReV checkpoint with the point withheld (RePR floor; one roll-out per
+                          seed scores every setting, see EpisodeRunner.run_group)
     guided                a DP without point conditioning, steered by guidance (dp checkpoint;
                           ReV's GDH with the point withheld when no dp checkpoint is given)
     dp_concat             the DP baseline, point concatenated (needs a dp checkpoint)
@@ -43,6 +44,7 @@ METHODS = {
     'guided': dict(method='guided'),
     'dp_concat': dict(method='dp_concat'),
 }
+POINT_BLIND = ('none',)  # never see the points: one roll-out per seed scores every setting (run_group)
 DP_METHODS = ('dp_concat',)  # need a dp_concat checkpoint; 'guided' prefers one
 BASELINE_SETTINGS = ('via', 'detour')
 EPSILON_M = 0.05
@@ -268,36 +270,78 @@ class EpisodeRunner:
 
     def run(self, job) -> EpisodeOutcome:
         """job = (method, setting, seed[, rep]) -> EpisodeOutcome."""
+        method, setting, seed = job[:3]
+        return self.run_group((method, (setting,), seed) + tuple(job[3:]))[0]
+
+    def run_group(self, job) -> list:
+        """job = (method, settings, seed[, rep]) -> [EpisodeOutcome per setting].
+
+        A method in POINT_BLIND never sees the points, so its roll-out is the same for every
+        setting of the seed: it runs once and is scored against each setting's points (the
+        closest approach to a static point at every physics step, as for one setting alone).
+        Other methods run once per setting.
+        """
+        method, settings, seed = job[:3]
+        rep = int(job[3]) if len(job) > 3 else 0
+        if method not in POINT_BLIND or len(settings) == 1:
+            return [self._run_one(method, s, seed, rep) for s in settings]
+        specs = [self.settings.setting(s, self.world, seed) for s in settings]
+        statics = [_static_point(spec) for spec in specs]
+        extra = [p for p in statics if p is not None]
+        result, controller, start_obj, objects = self._roll_out(method, seed, rep, [], None, None, extra)
+        outcomes, j = [], 0
+        for setting, spec, static in zip(settings, specs, statics):
+            points = np.asarray(spec.points, dtype=float).reshape(-1, 3)
+            dist = None
+            if static is not None:
+                dist, j = result.extra_min_distances[j], j + 1
+            outcomes.append(self._scored(method, setting, seed, rep, result, controller, points, start_obj,
+                                         objects, spec.motion, dist))
+        return outcomes
+
+    def _run_one(self, method, setting, seed, rep) -> EpisodeOutcome:
+        spec = self.settings.setting(setting, self.world, seed)
+        points = np.asarray(spec.points, dtype=float).reshape(-1, 3)
+        result, controller, start_obj, objects = self._roll_out(method, seed, rep, points, spec.motion,
+                                                                _static_point(spec))
+        return self._scored(method, setting, seed, rep, result, controller, points, start_obj, objects,
+                            spec.motion)
+
+    def _roll_out(self, method, seed, rep, points, motion, static_point, extra_points=()):
+        """One episode of `method` on seed (world reset there): (RolloutResult, controller,
+        object centre at the start, object centres before every chunk)."""
         from rev_ros.arm.servo import ArmServo, ServoConfig
         from rev_ros.rollout.inprocess import run_episode
         from rev_ros.rollout.policy_controller import ControllerConfig, PolicyController
-        method, setting, seed = job[:3]
-        rep = int(job[3]) if len(job) > 3 else 0
-        spec = self.settings.setting(setting, self.world, seed)
         policy = self.policy(method)
         _reseed(policy, seed if rep == 0 else seed * 1000 + rep)
         controller = PolicyController(policy, ControllerConfig(**METHODS[method].get('controller', {})))
-        points = np.asarray(spec.points, dtype=float).reshape(-1, 3)
         controller.set_referring_points(list(points))  # [] clears what a cached policy kept from its last episode
-        if spec.motion is not None:
-            controller = MovingPoints(controller, spec.motion)
+        if motion is not None:
+            controller = MovingPoints(controller, motion)
         servo = ArmServo(ServoConfig(rate_hz=self.world.sim.physics_hz), self.kin)
         objects = []  # object centre before every chunk (the first one: at the start)
 
         def on_chunk(chunk, obs):
             objects.append(self.world.object_position())
-        static_point = points[0] if len(points) == 1 and spec.motion is None else None
-        result = run_episode(self.world, controller, servo, seed, referring_point=static_point, on_chunk=on_chunk)
+        result = run_episode(self.world, controller, servo, seed, referring_point=static_point, on_chunk=on_chunk,
+                             extra_points=extra_points)
         start_obj = objects[0] if objects else self.world.object_position()
-        outcome = self._outcome(method, setting, seed, result, controller, points, start_obj, objects,
-                                spec.motion)
+        return result, controller, start_obj, objects
+
+    def _scored(self, method, setting, seed, rep, result, controller, points, start_obj, objects, motion,
+                dist=None) -> EpisodeOutcome:
+        outcome = self._outcome(method, setting, seed, result, controller, points, start_obj, objects, motion, dist)
         outcome.rep = rep
-        outcome.slots, outcome.gripper_changes = slot_record(policy)
+        outcome.slots, outcome.gripper_changes = slot_record(self.policy(method))
         return outcome
 
-    def _outcome(self, method, setting, seed, result, controller, points, start_obj, objects, motion=None):
+    def _outcome(self, method, setting, seed, result, controller, points, start_obj, objects, motion=None,
+                 dist=None):
         tcp = np.asarray(result.tcp_positions, dtype=float)
-        if len(points) == 0:
+        if dist is not None:
+            dist = float(dist)  # tracked at every physics step for this setting's point (run_group)
+        elif len(points) == 0:
             dist = None
         elif motion is None and len(points) == 1 and result.min_distance_to_point is not None:
             dist = float(result.min_distance_to_point)  # tracked at every physics step
@@ -310,6 +354,12 @@ class EpisodeRunner:
         return EpisodeOutcome(self.task.name, setting, method, int(seed), bool(result.task_success), dist,
                               tcp.astype(np.float32), float(self.task.dt), classify_failure(trace),
                               grasp_offset(trace), points)
+
+
+def _static_point(spec):
+    """The one static point (3,) of a setting, or None (no point, several, or moving)."""
+    points = np.asarray(spec.points, dtype=float).reshape(-1, 3)
+    return points[0] if len(points) == 1 and spec.motion is None else None
 
 
 class MovingPoints:
@@ -383,8 +433,8 @@ def _worker_init(spec: EvalSpec) -> None:
 
 
 def _worker_run(indexed_job):
-    index, job = indexed_job
-    return index, _RUNNER.run(job)
+    indices, job = indexed_job
+    return indices, _RUNNER.run_group(job)
 
 
 def run_in_process(task_name: str, checkpoint, seeds, grid, progress: bool = True, workers: int = 1,
@@ -417,32 +467,53 @@ def run_in_process(task_name: str, checkpoint, seeds, grid, progress: bool = Tru
     bar = tqdm(total=len(jobs), desc=f'eval {task_name} ({workers} worker{"s" if workers > 1 else ""})',
                unit='ep', disable=not progress)
     t0 = time.perf_counter()
+    groups = group_jobs(jobs)
     try:
-        for index, outcome in _results(spec, jobs, workers):
-            outcomes[index] = outcome
-            bar.update(1)
-            bar.set_postfix(method=outcome.method, setting=outcome.setting)
+        for indices, group in _results(spec, groups, workers):
+            for index, outcome in zip(indices, group):
+                outcomes[index] = outcome
+            bar.update(len(indices))
+            bar.set_postfix(method=group[-1].method, setting=group[-1].setting)
     finally:
         bar.close()
     if progress:
         wall = time.perf_counter() - t0
-        print(f'{len(jobs)} episodes in {wall:.1f} s ({len(jobs) / max(wall, 1e-9):.2f} episodes/s, {workers} workers)')
+        print(f'{len(jobs)} episodes ({len(groups)} roll-outs) in {wall:.1f} s '
+              f'({len(jobs) / max(wall, 1e-9):.2f} episodes/s, {workers} workers)')
     return outcomes
 
 
-def _results(spec, jobs, workers):
-    """(index, EpisodeOutcome) as episodes finish."""
+def group_jobs(jobs):
+    """[(indices, (method, settings, seed, rep))]: the jobs of a POINT_BLIND method that differ
+    only in their setting share one roll-out; every other job is its own group."""
+    groups, blind = [], {}
+    for index, (m, s, seed, r) in enumerate(jobs):
+        if m in POINT_BLIND:
+            key = (m, seed, r)
+            if key not in blind:
+                blind[key] = len(groups)
+                groups.append(([], (m, [], seed, r)))
+            indices, job = groups[blind[key]]
+            indices.append(index)
+            job[1].append(s)
+        else:
+            groups.append(([index], (m, (s,), seed, r)))
+    return [(indices, (m, tuple(ss), seed, r)) for indices, (m, ss, seed, r) in groups]
+
+
+def _results(spec, groups, workers):
+    """(indices, [EpisodeOutcome]) as roll-outs finish."""
     if workers <= 1:
         runner = EpisodeRunner(spec)
         try:
-            for index, job in enumerate(jobs):
-                yield index, runner.run(job)
+            for indices, job in groups:
+                yield indices, runner.run_group(job)
         finally:
             runner.close()
         return
     import multiprocessing as mp
     with mp.get_context('spawn').Pool(workers, initializer=_worker_init, initargs=(spec,)) as pool:
-        yield from pool.imap_unordered(_worker_run, list(enumerate(jobs)), chunksize=1)
+        yield from pool.imap_unordered(_worker_run, groups, chunksize=1)
 
 
 # ------------------------------------------------------------------------------ summary

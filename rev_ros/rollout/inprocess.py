@@ -69,6 +69,7 @@ class RolloutResult:
         gripper: (T,) measured gripper opening at the control rate, m.
         targets: (steps, 7) tcp targets sent; target_gripper (steps,) openings sent, m.
         servo_status: {status: count} over the servo cycles.
+        extra_min_distances: closest approach to each of run_episode's extra_points, m.
     """
 
     tcp_positions: np.ndarray
@@ -83,6 +84,7 @@ class RolloutResult:
     targets: np.ndarray = None
     target_gripper: np.ndarray = None
     servo_status: dict = field(default_factory=dict)
+    extra_min_distances: list = field(default_factory=list)
 
 
 class ExpertController:
@@ -172,7 +174,8 @@ def observe(world, with_image: bool = True) -> SimObservation:
 
 def run_episode(world, controller, servo, seed: int, *, max_steps: int | None = None, referring_point=None,
                 record: bool = False, camera_rate_hz: float = 30.0, image_every_chunk: bool = True,
-                on_chunk: Callable | None = None, joint_rate_hz: float = 120.0) -> RolloutResult:
+                on_chunk: Callable | None = None, joint_rate_hz: float = 120.0,
+                extra_points=()) -> RolloutResult:
     """Reset `world` to `seed` and run `controller` through `servo` until it is done.
 
     Args:
@@ -192,6 +195,10 @@ def run_episode(world, controller, servo, seed: int, *, max_steps: int | None = 
             (fast runs of controllers that do not look, such as the expert).
         on_chunk: callback(chunk, obs) called with every chunk before it runs.
         joint_rate_hz: joint-state / command rate of the log, Hz.
+        extra_points: (K, 3) more points whose closest tcp approach is tracked at every physics
+            step like referring_point's (RolloutResult.extra_min_distances), but never told to
+            the controller: one roll-out of a policy that does not see points scores several
+            settings.
 
     Returns:
         RolloutResult.
@@ -212,7 +219,7 @@ def run_episode(world, controller, servo, seed: int, *, max_steps: int | None = 
     controller.reset(obs)
     if point is not None and hasattr(controller, 'set_referring_point'):
         controller.set_referring_point(point)
-    track = _Track(world, point)
+    track = _Track(world, point, extra_points)
     steps = 0
     def limit():
         return max_steps + int(getattr(controller, 'added_steps', 0))
@@ -252,11 +259,13 @@ def _hold_target(world, servo, pose7, opening, substeps, rec, track) -> None:
 class _Track:
     """Control-rate samples, referring-point distance and servo statuses of one episode."""
 
-    def __init__(self, world, point):
+    def __init__(self, world, point, extra_points=()):
         self.world, self.point = world, point
+        self.extra = [np.asarray(p, dtype=float) for p in extra_points]
         self.poses, self.times, self.grip, self.targets, self.tgrip = [], [], [], [], []
         self.statuses = {}
         self.min_dist = np.inf
+        self.extra_min = [np.inf] * len(self.extra)
         self._sample()
 
     def _sample(self):
@@ -275,9 +284,13 @@ class _Track:
         self.statuses[s] = self.statuses.get(s, 0) + 1
 
     def physics_step(self):
+        if self.point is None and not self.extra:
+            return
+        tcp = self.world.tcp_pose()[:3]
         if self.point is not None:
-            d = float(np.linalg.norm(self.world.tcp_pose()[:3] - self.point))
-            self.min_dist = min(self.min_dist, d)
+            self.min_dist = min(self.min_dist, float(np.linalg.norm(tcp - self.point)))
+        for j, p in enumerate(self.extra):
+            self.extra_min[j] = min(self.extra_min[j], float(np.linalg.norm(tcp - p)))
 
     def result(self, steps, rec, seed) -> RolloutResult:
         if self.targets:
@@ -298,4 +311,4 @@ class _Track:
         poses = np.array(self.poses).reshape(-1, 7)
         return RolloutResult(poses[:, :3].copy(), np.array(self.times), bool(ok), bool(task_ok), dist, steps, log,
                              poses, np.array(self.grip), np.array(self.targets).reshape(-1, 7),
-                             np.array(self.tgrip), dict(self.statuses))
+                             np.array(self.tgrip), dict(self.statuses), [float(d) for d in self.extra_min])
