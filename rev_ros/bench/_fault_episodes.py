@@ -97,7 +97,8 @@ def kill_mid_episode(victim: str, log_dir, checkpoint, point, task: str = 'pick_
     Returns:
         {'victim', 'moving_at_kill', 'rest_s' (simulated s from the kill until the arm is at rest;
         None for sim_bridge_node, whose arm died with it, and for recorder_node, whose loss must
-        not stop the arm), 'episode_continued' (recorder_node: the policy kept running),
+        not stop the arm), 'episode_continued' (recorder_node: the policy's episode went on,
+        running, holding or done), 'state_after_kill',
         'episode_after_restart': {'done', 'success', 'wall_s'}, 'commands': command_violations
         (the worst ik_node process), 'exit_codes', 'problems' (processes not killed)}.
     """
@@ -119,8 +120,10 @@ def kill_mid_episode(victim: str, log_dir, checkpoint, point, task: str = 'pick_
         if victim in ('policy_node', 'ik_node'):
             result['rest_s'] = _rest_time(driver.rec.states, driver.rec.state_stamps, t_kill)
             result['command_rest_s'] = _command_rest_time(driver.rec.commands, driver.rec.command_stamps, t_kill_wall)
-        if victim == 'recorder_node':
-            result['episode_continued'] = driver.state() in ('running', 'done') and driver.policy_stamp > t_kill
+        if victim == 'recorder_node':  # holding for a while (a starved stream) is still the same episode
+            result['state_after_kill'] = driver.state()
+            result['episode_continued'] = (driver.policy_stamp > t_kill
+                                           and driver.state() not in ('ready', 'waiting_for_inputs', ''))
         t_restart = time.monotonic()
         procs[victim] = launch_stack(ns, log_dir, checkpoint, task, seed, (victim,))[victim]
         driver.wait_for(lambda: _ready(driver) and driver.policy_stamp > t_restart
