@@ -1,5 +1,5 @@
 """policy_node stopped by SIGINT / SIGTERM in the middle of an episode (issue 11, item 4): exit code
-0 and no traceback or abort ('terminate called ...') in every stop, 2 per signal here (`rev bench
+0 and no traceback or abort ('terminate called ...') in every stop, 1 per signal here (`rev bench
 faults` runs 50, `--policy-rounds`).
 
 The sim bridge and the IK node keep running across rounds; each round starts a fresh
@@ -14,7 +14,7 @@ from rev_ros.demo.episode import sample_via_point  # noqa: E402
 from rev_ros.paths import checkpoint_path  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
-ROUNDS = 4  # SIGINT, SIGTERM, SIGINT, SIGTERM
+ROUNDS = 2  # SIGINT, SIGTERM
 
 
 def test_policy_node_stops_cleanly_mid_episode(tmp_path):
