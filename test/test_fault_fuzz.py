@@ -29,7 +29,7 @@ def _assert_clean(result, name):
 
 
 def test_ik_node_survives_fuzzing_and_its_commands_stay_within_limits(tmp_path):
-    result = fuzz_ik_node(N_PER_TOPIC, SEED, tmp_path, seconds=9.0)
+    result = fuzz_ik_node(N_PER_TOPIC, SEED, tmp_path, seconds=12.0)
     _assert_clean(result, 'ik_node')
     commands = result['commands']
     print('ik_node under fuzzing:', commands)
@@ -56,7 +56,7 @@ def test_policy_node_survives_fuzzing_in_the_full_stack(tmp_path):
     """policy_node (with the sim bridge and ik_node) under >= 2,000 mixed messages on each of its
     subscriptions: no exit, no traceback, every target finite and inside the workspace box,
     every joint command within the limits."""
-    result = fuzz_policy_node(N_PER_TOPIC, SEED, tmp_path, seconds=9.0)
+    result = fuzz_policy_node(N_PER_TOPIC, SEED, tmp_path, seconds=12.0)
     for name in ('policy_node', 'ik_node', 'sim_bridge_node'):
         _assert_clean(result, name)
     print('policy_node under fuzzing:', {k: result[k] for k in ('targets', 'bad_targets', 'states_seen')},

@@ -375,16 +375,17 @@ class ArmServo:
         self._last_state_s = float(now_s)
         if not self.started:
             self.reset(q)
-        elif self._holding_far_from(q) or ((verdict.jumped or gap) and self._command_far_from(q)):
+        elif self._holding_far_from(q) or (gap and self._command_far_from(q)):
             reason = verdict.reason or ('joint states resumed after a gap, away from the command' if gap
                                         else 'measured joints moved away while holding')
             self.resync(q, reason)
         return verdict
 
     def _command_far_from(self, q) -> bool:
-        """A confirmed discontinuity, or joint states resuming after more than STATE_GAP_S (a
-        driver or simulator restarted under a moving command): the command is farther than
-        resync_threshold_rad from the arm."""
+        """For joint states resuming after more than STATE_GAP_S (a driver or simulator restarted
+        under a moving command): the command is farther than resync_threshold_rad from the arm.
+        A confirmed jump while tracking without such a gap does not resync: the real stream
+        never stopped, so it is more likely forged, and the targets already drive the arm."""
         return not self.resyncing and float(np.max(np.abs(q - self.generator.q))) > self.cfg.resync_threshold_rad
 
     def _holding_far_from(self, q) -> bool:
