@@ -23,8 +23,10 @@ def test_kill_9_of_policy_node_mid_episode_then_restart_and_succeed(tmp_path):
     point = sample_via_point('pick_place', 1000)[0]
     r = kill_mid_episode('policy_node', tmp_path, checkpoint_path('pick_place'), point)
     assert r['episode_started'] and r['moving_at_kill'], r
-    assert r['rest_s'] is not None and r['rest_s'] < REST_WITHIN_S, r
+    rest = {k: r.get(k) for k in ('rest_s', 'command_rest_s', 'last_speed_rad_s', 'driver_lag_s')}
+    assert r['rest_s'] is not None and r['rest_s'] < REST_WITHIN_S, rest
     assert violation_total(r['commands']) == 0, r['commands']
-    assert r['episode_after_restart'] == {**r['episode_after_restart'], 'done': True, 'success': True}, r
+    after = r['episode_after_restart']
+    assert after == {**after, 'done': True, 'success': True}, after
     assert set(r['exit_codes'].values()) == {0}, r['exit_codes']
     assert not any(r['problems'].values()), r['problems']

@@ -12,17 +12,18 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
-from std_srvs.srv import Trigger
 
 from rev_msgs_py import qos, topics
 from rev_msgs_py.geometry import make_point_stamped
 from rev_msgs_py.status import status_values
-from rev_ros.bench._fault_rig import Driver, command_violations, fresh_namespace, launch
-from rev_ros.bench._fault_scenarios import STARTUP_S, _command_rest_time, _finish, _rest_time
+from rev_ros.bench._fault_rig import Driver, fresh_namespace, launch, worst_violations
+from rev_ros.bench._fault_scenarios import STARTUP_S, _command_rest_time, _rest_time, shut_down
 
 STACK = ('sim_bridge_node', 'ik_node', 'policy_node', 'recorder_node')
 EPISODE_TIMEOUT_S = 150.0  # one pick_place episode through the nodes on a loaded 2-core machine
 MOVING_RAD_S = 0.05  # the arm counts as moving mid-episode above this joint speed
+REST_HOLD_S = 0.5  # simulated s at rest that count as "at rest for good" after a kill
+SETTLE_MAX_S = 6.0  # wall s after a kill to wait for that on a loaded machine
 
 
 class EpisodeDriver(Driver):
@@ -36,8 +37,7 @@ class EpisodeDriver(Driver):
         n.create_subscription(DiagnosticStatus, f'{ns}/{topics.POLICY_STATUS}', self._on_policy, qos.LATCHED)
         n.create_subscription(DiagnosticStatus, f'{ns}/{topics.TASK_STATUS}', self._on_task, qos.LATCHED)
         self.point = n.create_publisher(PointStamped, f'{ns}/{topics.REFERRING_POINT}', qos.COMMANDS)
-        self.clients = {name: n.create_client(Trigger, f'{ns}/{srv}')
-                        for name, srv in (('sim', topics.SIM_RESET), ('policy', topics.POLICY_RESET))}
+        self.reset_services = {'sim': topics.SIM_RESET, 'policy': topics.POLICY_RESET}
 
     def _on_policy(self, msg) -> None:
         self.policy_status, self.policy_stamp = status_values(msg), time.monotonic()
@@ -48,23 +48,16 @@ class EpisodeDriver(Driver):
     def state(self) -> str:
         return str(self.policy_status.get('state', ''))
 
-    def call(self, which: str, timeout_s: float = 20.0) -> str:
+    def reset(self, which: str, timeout_s: float = 20.0) -> str:
         """Call /sim/reset ('sim') or /rev/reset ('policy'); the reply's message ('' on time-out)."""
-        client = self.clients[which]
-        if not client.wait_for_service(timeout_sec=timeout_s):
-            return ''
-        future = client.call_async(Trigger.Request())
-        end = time.monotonic() + timeout_s
-        while not future.done() and time.monotonic() < end:
-            self.spin_for(0.05)
-        return future.result().message if future.done() and future.result() is not None else ''
+        return self.call_trigger(f'{self.ns}/{self.reset_services[which]}', timeout_s)
 
     def start_episode(self, point) -> bool:
         """Reset the sim, then the policy, then publish `point` (3,); True when the policy runs."""
         self.task_status = {}
-        self.call('sim')
+        self.reset('sim')
         self.spin_for(0.5)
-        self.call('policy')
+        self.reset('policy')
         self.point.publish(make_point_stamped(point, topics.BASE_FRAME, self.node.get_clock().now().to_msg()))
         return self.wait_for(lambda: self.state() == 'running', 30.0)
 
@@ -85,7 +78,7 @@ def launch_stack(ns: str, log_dir, checkpoint, task: str, seed: int, nodes=STACK
     return {n: launch(n, ns, log_dir, params[n], lean=False) for n in nodes}
 
 
-def _ready(driver) -> bool:
+def stack_ready(driver) -> bool:
     return driver.state() in ('ready', 'done') and bool(driver.task_status) and len(driver.rec.states) > 10
 
 
@@ -107,7 +100,7 @@ def kill_mid_episode(victim: str, log_dir, checkpoint, point, task: str = 'pick_
     driver = EpisodeDriver(ns)
     result = {'victim': victim}
     try:
-        if not driver.wait_for(lambda: _ready(driver), 2 * STARTUP_S, list(procs.values())):
+        if not driver.wait_for(lambda: stack_ready(driver), 2 * STARTUP_S, list(procs.values())):
             raise RuntimeError(f'stack did not start: {[p.output()[-400:] for p in procs.values()]}')
         result['episode_started'] = driver.start_episode(point)
         driver.spin_for(run_s)
@@ -116,17 +109,20 @@ def kill_mid_episode(victim: str, log_dir, checkpoint, point, task: str = 'pick_
         t_kill, t_kill_wall = time.monotonic(), time.time()
         n_before = len(driver.rec.commands)
         procs[victim].kill()
-        driver.spin_for(after_s)
         if victim in ('policy_node', 'ik_node'):
+            _spin_until_rest(driver, t_kill, after_s)
+            result['last_speed_rad_s'] = _last_speed(driver)
             result['rest_s'] = _rest_time(driver.rec.states, driver.rec.state_stamps, t_kill)
             result['command_rest_s'] = _command_rest_time(driver.rec.commands, driver.rec.command_stamps, t_kill_wall)
+        else:
+            driver.spin_for(after_s)
         if victim == 'recorder_node':  # holding for a while (a starved stream) is still the same episode
             result['state_after_kill'] = driver.state()
             result['episode_continued'] = (driver.policy_stamp > t_kill
                                            and driver.state() not in ('ready', 'waiting_for_inputs', ''))
         t_restart = time.monotonic()
         procs[victim] = launch_stack(ns, log_dir, checkpoint, task, seed, (victim,))[victim]
-        driver.wait_for(lambda: _ready(driver) and driver.policy_stamp > t_restart
+        driver.wait_for(lambda: stack_ready(driver) and driver.policy_stamp > t_restart
                         and any(t > t_restart for t, *_ in driver.rec.states), 2 * STARTUP_S, list(procs.values()))
         start = time.monotonic()
         started = driver.start_episode(point)
@@ -136,16 +132,36 @@ def kill_mid_episode(victim: str, log_dir, checkpoint, point, task: str = 'pick_
                                            'wall_s': round(time.monotonic() - start, 1)}
         result['commands'] = _worst_stream(driver.rec.commands, n_before if victim == 'ik_node' else None)
     finally:
-        stopped = _finish(list(procs.values()), driver)
+        stopped = shut_down(list(procs.values()), driver)
     return {**result, **stopped}
 
 
+def _spin_until_rest(driver, t_kill: float, min_s: float, max_s: float = SETTLE_MAX_S) -> None:
+    """Spin at least `min_s` s after the kill, then until the arm has been at rest for
+    REST_HOLD_S of simulated time (a slow simulator on a loaded machine gets its time) or
+    `max_s` s of wall time have passed since t_kill."""
+    def settled() -> bool:
+        rest = _rest_time(driver.rec.states, driver.rec.state_stamps, t_kill)
+        return rest is not None and driver.rec.state_stamps[-1] - _kill_stamp(driver, t_kill) - rest >= REST_HOLD_S
+    driver.spin_for(min_s)
+    driver.wait_for(settled, max(max_s - (time.monotonic() - t_kill), 0.0))
+
+
+def _kill_stamp(driver, t_kill: float) -> float:
+    """Simulated stamp of the last state received before t_kill, s."""
+    before = [stamp for (t, *_), stamp in zip(driver.rec.states, driver.rec.state_stamps) if t <= t_kill]
+    return before[-1] if before else driver.rec.state_stamps[0]
+
+
+def _last_speed(driver) -> float:
+    """Largest |qd| of the last joint state, rad/s (NaN without states)."""
+    return float(np.max(np.abs(driver.rec.states[-1][2]))) if driver.rec.states else float('nan')
+
+
 def _worst_stream(commands, split=None) -> dict:
-    """command_violations of the command stream (split at `split`: two ik_node processes)."""
+    """worst_violations of the command stream, split at index `split` (two ik_node processes)."""
     q = [c for _t, c in commands]
-    parts = [q] if split is None else [q[:split], q[split:]]
-    checks = [command_violations(p) for p in parts if len(p) > 2]
-    return max(checks, key=lambda c: sum(v for k, v in c.items() if isinstance(v, int) and k != 'messages'))
+    return worst_violations([q] if split is None else [q[:split], q[split:]])
 
 
 def policy_signal_rounds(rounds: int, log_dir, checkpoint, point, task: str = 'pick_place', seed: int = 1000,
@@ -182,7 +198,7 @@ def policy_signal_rounds(rounds: int, log_dir, checkpoint, point, task: str = 'p
                 failures.append({'round': k, 'arm_nodes_exited': [n for n, p in arm.items() if not p.alive()]})
                 break
     finally:
-        stopped = _finish(list(arm.values()), driver)
+        stopped = shut_down(list(arm.values()), driver)
     return {'rounds': rounds, 'clean': clean, 'failures': failures, 'arm_nodes': stopped}
 
 

@@ -5,6 +5,7 @@ a fresh namespace (`-r __ns:=/fault_<pid>_<n>`, all project topics are relative)
 output to a log file that is scanned for tracebacks, and is stopped with a signal whose exit
 code is checked. The test side is one rclpy node in a private context (`Driver`).
 """
+import ctypes
 import itertools
 import os
 import signal
@@ -37,6 +38,7 @@ PROBLEM_MARKERS = ('Traceback (most recent call last)', 'terminate called', "con
                    'Unable to convert call argument', 'Segmentation fault', 'core dumped')
 # every message of the command stream is checked against these (joint_ctrl_single finite differences)
 RECORD_ALL = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h): signal the child when its parent dies
 _NAMESPACES = itertools.count()
 
 
@@ -98,8 +100,17 @@ def launch(name: str, ns: str, log_dir, params=(), lean: bool = True) -> NodePro
         args += ['-p', p]
     with open(log_path, 'w') as log:
         proc = subprocess.Popen([sys.executable, '-u', '-m', MODULES[name], '--ros-args', *args],
-                                stdout=log, stderr=subprocess.STDOUT)
+                                stdout=log, stderr=subprocess.STDOUT, preexec_fn=_stop_with_parent)
     return NodeProcess(name, proc, log_path)
+
+
+def _stop_with_parent() -> None:
+    """In the child before exec (Linux): SIGTERM when the bench or test process dies, so that a
+    crashed scenario never leaves nodes running (and loading the machine) behind it."""
+    try:
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM))
+    except (OSError, AttributeError):
+        pass
 
 
 @dataclass
@@ -129,6 +140,7 @@ class Driver:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.ns, self.loopback = ns, loopback
+        self._trigger_clients = {}
         n = self.node
         self.targets = n.create_publisher(PoseStamped, f'{ns}/{topics.TARGET_POSE}', qos.COMMANDS)
         self.gripper = n.create_publisher(Float64, f'{ns}/{topics.GRIPPER_CMD}', qos.COMMANDS)
@@ -196,6 +208,19 @@ class Driver:
         self.spin_for(max_s, every, period, until=lambda: (lag := self.lag_s()) is None or lag <= lag_s)
         return self.lag_s()
 
+    def call_trigger(self, service: str, timeout_s: float = 10.0) -> str:
+        """Call the std_srvs/Trigger `service` (full name), spinning meanwhile; the reply's
+        message ('' on time-out)."""
+        from std_srvs.srv import Trigger
+        if service not in self._trigger_clients:
+            self._trigger_clients[service] = self.node.create_client(Trigger, service)
+        client = self._trigger_clients[service]
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            return ''
+        future = client.call_async(Trigger.Request())
+        self.spin_for(timeout_s, until=future.done)
+        return future.result().message if future.done() and future.result() is not None else ''
+
     def wait_for(self, condition, timeout_s: float, procs=(), poke=None) -> bool:
         """Spin until condition() holds (True) or timeout / a process exits (False)."""
         deadline = time.monotonic() + timeout_s
@@ -262,6 +287,13 @@ VIOLATION_KEYS = ('nan', 'position', 'velocity', 'acceleration', 'gripper_range'
 def violation_total(counts: dict) -> int:
     """Sum of the violation counts of command_violations()."""
     return sum(counts[k] for k in VIOLATION_KEYS)
+
+
+def worst_violations(streams) -> dict:
+    """command_violations() of the worst of several command streams (lists of (7,) positions,
+    e.g. the two ik_node processes around a restart); streams of 2 messages or fewer are skipped."""
+    checks = [command_violations(s) for s in streams if len(s) > 2]
+    return max(checks, key=violation_total)
 
 
 def stop_all(procs, sig=signal.SIGINT) -> dict:

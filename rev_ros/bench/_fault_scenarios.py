@@ -13,8 +13,8 @@ from rev_msgs_py import topics
 from rev_ros.arm import robot
 from rev_ros.arm.kinematics import PiperKinematics
 from rev_ros.bench import _fault_messages as fm
-from rev_ros.bench._fault_rig import (Driver, command_violations, fresh_namespace, launch,
-                                      stop_all)
+from rev_ros.bench._fault_rig import (Driver, command_violations, fresh_namespace, launch, stop_all,
+                                      worst_violations)
 
 STARTUP_S = 60.0  # generous: the machine is shared
 RECOVERED_M = 0.02  # tcp back on the circle within this, m
@@ -26,11 +26,13 @@ def _home_quaternion():
     return PiperKinematics().fk(robot.HOME_Q).quaternion_xyzw
 
 
-def _finish(procs, driver, sig=signal.SIGINT) -> dict:
+def shut_down(procs, driver, sig=signal.SIGINT) -> dict:
     """Stop the driver and the processes; exit codes and problem lines per node."""
-    if driver is not None:
-        driver.close()
-    codes = stop_all(procs, sig)
+    try:
+        if driver is not None:
+            driver.close()
+    finally:
+        codes = stop_all(procs, sig)
     return {'exit_codes': codes, 'problems': {p.name: p.problems() for p in procs},
             'logs': {p.name: str(p.log_path) for p in procs}}
 
@@ -93,7 +95,7 @@ def fuzz_ik_node(n_per_topic: int, seed: int, log_dir, seconds: float = 12.0) ->
                   'commands': command_violations([c for _, c in driver.rec.commands], RATE_HZ),
                   'stale_status_words': words[-1] if words else ''}
     finally:
-        stopped = _finish([proc], driver)
+        stopped = shut_down([proc], driver)
     return {**result, **stopped}
 
 
@@ -155,7 +157,7 @@ def fuzz_policy_node(n_per_topic: int, seed: int, log_dir, seconds: float = 12.0
                   'targets': len(xyz), 'bad_targets': int(np.sum(bad)),
                   'bad_target_examples': xyz[bad][:5].round(3).tolist(), 'states_seen': sorted(set(states) - {None})}
     finally:
-        stopped = _finish(procs, driver)
+        stopped = shut_down(procs, driver)
     return {**result, **stopped}
 
 
@@ -182,7 +184,7 @@ def fuzz_sim_bridge(n_per_topic: int, seed: int, log_dir, seconds: float = 10.0)
         result = {'sent': sent, 'started': started, 'alive': proc.alive(), 'states': int(len(q)),
                   'bad_states': int(np.sum(bad))}
     finally:
-        stopped = _finish([proc], driver)
+        stopped = shut_down([proc], driver)
     return {**result, **stopped}
 
 
@@ -215,7 +217,7 @@ def fuzz_recorder(n_per_topic: int, seed: int, log_dir, seconds: float = 10.0) -
         driver.spin_for(0.5)
         result = {'sent': sent, 'started': started, 'alive': proc.alive()}
     finally:
-        stopped = _finish([proc], driver)
+        stopped = shut_down([proc], driver)
     result.update(stopped)
     try:
         log = read_episode(find_bags(out_dir)[0])
@@ -258,7 +260,7 @@ def signal_round(sig, log_dir, nodes=SYSTEM, work_s: float = 1.0) -> dict:
         working_ok = driver.wait_for(working, STARTUP_S, procs, poke=lambda: send(0.0))
         driver.spin_for(work_s, every=send)
         return {'working': bool(working_ok and all(p.alive() for p in procs)),
-                **_finish(procs, None, sig)}
+                **shut_down(procs, None, sig)}
     finally:
         driver.close()
         for p in procs:
@@ -375,7 +377,7 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
             procs[victim].kill()
             driver.spin_for(after_s, every=send)
         elif victim == 'sim_reset':
-            result['reset_reply'] = _call_trigger(driver, f'{driver.ns}/{topics.SIM_RESET}')
+            result['reset_reply'] = driver.call_trigger(f'{driver.ns}/{topics.SIM_RESET}')
             driver.spin_for(after_s)
             result['resync_status'] = next((m for t, code, m in driver.rec.statuses
                                             if t > t_kill and code == 'resyncing'), '')
@@ -396,19 +398,8 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
             driver.spin_for(0.2, every=send)
         result.update(_recovery(driver, kin, victim, t_kill, t_restart, time.monotonic() - t0))
     finally:
-        stopped = _finish(list(procs.values()), driver)
+        stopped = shut_down(list(procs.values()), driver)
     return {**result, **stopped}
-
-
-def _call_trigger(driver, service: str, timeout_s: float = 10.0) -> str:
-    """Call a std_srvs/Trigger service from the driver; its message ('' on time-out)."""
-    from std_srvs.srv import Trigger
-    client = driver.node.create_client(Trigger, service)
-    if not client.wait_for_service(timeout_sec=timeout_s):
-        return ''
-    future = client.call_async(Trigger.Request())
-    driver.executor.spin_until_future_complete(future, timeout_sec=timeout_s)
-    return future.result().message if future.result() is not None else ''
 
 
 def _recovery(driver, kin, victim, t_kill, t_restart, t_now) -> dict:
@@ -417,9 +408,7 @@ def _recovery(driver, kin, victim, t_kill, t_restart, t_now) -> dict:
         segments = [[c for t, c in cmds if t <= t_kill], [c for t, c in cmds if t > t_restart]]
     else:
         segments = [[c for _t, c in cmds]]
-    checks = [command_violations(s) for s in segments if len(s) > 2]
-    worst = max(checks, key=lambda c: sum(v for k, v in c.items() if isinstance(v, int)))
-    out = {'commands': worst}
+    out = {'commands': worst_violations(segments)}
     if victim == 'ik_node':
         first = segments[1][0][:6]
         measured = [q for t, q, _qd, _g in driver.rec.states if t <= t_restart][-1]

@@ -12,9 +12,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from rev_ros.bench._fault_episodes import EPISODE_TIMEOUT_S, EpisodeDriver, _ready, launch_stack
+from rev_ros.bench._fault_episodes import EPISODE_TIMEOUT_S, EpisodeDriver, launch_stack, stack_ready
 from rev_ros.bench._fault_rig import fresh_namespace
-from rev_ros.bench._fault_scenarios import STARTUP_S, _finish
+from rev_ros.bench._fault_scenarios import STARTUP_S, shut_down
 
 
 def add_arguments(parser) -> None:
@@ -39,7 +39,7 @@ def run(args) -> int:
     driver = EpisodeDriver(ns)
     episodes = []
     try:
-        if not driver.wait_for(lambda: _ready(driver), 2 * STARTUP_S, list(procs.values())):
+        if not driver.wait_for(lambda: stack_ready(driver), 2 * STARTUP_S, list(procs.values())):
             raise SystemExit(f'rev bench episodes: the stack did not start; logs in {logs}')
         for k in range(args.episodes):
             driver.spin_for(args.pause)
@@ -53,7 +53,7 @@ def run(args) -> int:
                              'object_position': driver.task_status.get('object_position')})
             print(f'episode {k}: {"success" if driver.success() else "FAILED"} ({episodes[-1]["wall_s"]} s)', flush=True)
     finally:
-        stopped = _finish(list(procs.values()), driver)
+        stopped = shut_down(list(procs.values()), driver)
     figures = {'task': args.task, 'seed': args.seed, 'checkpoint': checkpoint, 'episodes': episodes,
                'successes': f'{sum(e["success"] for e in episodes)}/{len(episodes)}',
                'exit_codes': stopped['exit_codes'], 'problem_lines': sum(map(len, stopped['problems'].values())),
