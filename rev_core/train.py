@@ -101,6 +101,7 @@ def _evaluate(out: Path, cfg, data, model, ema: Ema, evaluate, step: int, evals:
     """Evaluate the EMA weights at `step`; copy them to out/best when they beat every earlier one."""
     candidate = out / EVAL_DIR
     ck.save_checkpoint(candidate, cfg, data.normalizer, model, ema.model)
+    _copy_method_file(out, candidate)
     t = time.perf_counter()
     rate = float(evaluate(candidate))
     record = {'step': step, 'success_rate': rate, 'eval_s': time.perf_counter() - t}
@@ -114,6 +115,14 @@ def _evaluate(out: Path, cfg, data, model, ema: Ema, evaluate, step: int, evals:
         f.write(json.dumps(record) + '\n')
     bar.write(f'eval at step {step}: success {100 * rate:.0f}%{" (best so far)" if record.get("best") else ""}')
     return record
+
+
+def _copy_method_file(out: Path, candidate: Path) -> None:
+    """A dp_concat run's method.json goes with every candidate, so the evaluation (and best/)
+    loads it as the method it is."""
+    from rev_core.dp_model import METHOD_FILE
+    if (out / METHOD_FILE).is_file():
+        shutil.copy2(out / METHOD_FILE, candidate / METHOD_FILE)
 
 
 def _log(out: Path, record: dict) -> None:

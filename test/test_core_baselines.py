@@ -107,3 +107,19 @@ def test_none_never_sees_the_point_and_guidance_moves_the_plan(checkpoints):
         free = closest(_episode(load_method(ckpt, 'guided', guidance_scale=0.0, seed=2), point))
         pulled = closest(_episode(load_method(ckpt, 'guided', guidance_scale=1.0, seed=2), point))
         assert pulled < free, (ckpt, pulled, free)
+
+
+def test_dp_concat_eval_candidates_load_as_dp_concat(tmp_path):
+    """--eval-every on a dp_concat run: each candidate carries method.json, so it is evaluated
+    (and kept in best/) as dp_concat, not rejected as a ReV checkpoint."""
+    loaded = []
+
+    def evaluate(candidate):
+        loaded.append(type(load_method(candidate, 'dp_concat')).__name__)
+        return 0.5
+
+    summary = train(make_demos(4, seed=2), tiny_config(n1=N1, n2=N2, steps=4), tmp_path, progress=False,
+                    method='dp_concat', evaluate=evaluate, eval_every=2)
+    assert loaded == ['DpPolicy', 'DpPolicy'], loaded
+    assert [e['success_rate'] for e in summary['evaluations']] == [0.5, 0.5]
+    assert checkpoint_method(tmp_path / 'best') == 'dp_concat'
