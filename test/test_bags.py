@@ -180,3 +180,21 @@ def test_salvage_of_truncated_mcap_keeps_whole_chunks(tmp_path):
     assert 0 < n < len(log.joint_times)
     np.testing.assert_array_equal(back.q, log.q[:n])
     np.testing.assert_array_equal(back.rgb, log.rgb[:len(back.image_times)])
+
+
+def test_bags_behind_symbolic_links_are_found_once(tmp_path):
+    """A training set picked out of a larger folder by links (`rev train --bags subset/`)."""
+    from rev_ros.bags import find_bags
+    for i in range(3):
+        write_episode(tmp_path / 'all' / f'ep{i}', synthetic_log())
+    subset = tmp_path / 'subset'
+    subset.mkdir()
+    for i in (0, 2):
+        (subset / f'ep{i}').symlink_to(tmp_path / 'all' / f'ep{i}', target_is_directory=True)
+    (subset / 'again').symlink_to(tmp_path / 'all' / 'ep0', target_is_directory=True)  # the same bag twice
+    (subset / 'loop').symlink_to(subset, target_is_directory=True)
+    found = find_bags(subset)
+    assert sorted(p.resolve().name for p in found) == ['ep0', 'ep2'], found
+    assert len(find_bags(tmp_path / 'all')) == 3
+    episodes, errors = load_episodes(subset)
+    assert len(episodes) == 2 and not errors, errors

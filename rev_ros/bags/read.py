@@ -1,6 +1,8 @@
 """Read episode bags back into `EpisodeLog`s, with clear errors for bags that cannot be used."""
+import fnmatch
 import json
 import logging
+import os
 import sqlite3
 from pathlib import Path
 
@@ -24,12 +26,23 @@ def storage_files(bag_dir: Path) -> list:
 
 
 def find_bags(directory) -> list:
-    """Every bag directory at or below `directory` (holding metadata.yaml or a storage file), sorted."""
+    """Every bag directory at or below `directory` (holding metadata.yaml or a storage file), sorted.
+
+    Symbolic links to bag directories are followed (a training set picked out of a larger folder
+    by links), each real directory once."""
     root = Path(directory)
     if not root.is_dir():
         raise FileNotFoundError(f'no such directory: {root}')
-    markers = ('metadata.yaml',) + STORAGE_PATTERNS
-    return sorted({p.parent for marker in markers for p in root.rglob(marker)})
+    found, seen = set(), set()
+    for here, dirs, files in os.walk(root, followlinks=True):
+        real = os.path.realpath(here)
+        if real in seen:  # a link loop, or two links to one bag
+            dirs[:] = []
+            continue
+        seen.add(real)
+        if any(f == 'metadata.yaml' or fnmatch.fnmatch(f, pat) for f in files for pat in STORAGE_PATTERNS):
+            found.add(Path(here))
+    return sorted(found)
 
 
 def _roll_back_hot_journal(bag_dir: Path) -> None:
