@@ -30,9 +30,13 @@ def test_pick_place_checkpoint_is_bundled():
     assert 'pick_place' in BUNDLED
 
 
-@pytest.mark.parametrize('task', BUNDLED)
-def test_bundled_checkpoint_matches_its_task_override(task):
-    saved = json.loads((checkpoint_path(task) / 'config.json').read_text())
+DP_SUFFIX = '_dp_concat'  # checkpoints/<task>_dp_concat: the task's dp_concat baseline
+
+
+@pytest.mark.parametrize('name', BUNDLED)
+def test_bundled_checkpoint_matches_its_task_override(name):
+    saved = json.loads((checkpoint_path(name) / 'config.json').read_text())
+    task = name.removesuffix(DP_SUFFIX)
     override = yaml.safe_load(config_path('models', f'{task}.yaml').read_text())
     for section, values in override.items():
         if not isinstance(values, dict):  # a top-level scalar such as labels
@@ -40,3 +44,9 @@ def test_bundled_checkpoint_matches_its_task_override(task):
             continue
         for key, value in values.items():
             assert saved[section][key] == value, f'{section}.{key}'
+
+
+@pytest.mark.parametrize('name', BUNDLED)
+def test_bundled_checkpoint_is_the_method_its_name_says(name):
+    from rev_core.methods import checkpoint_method
+    assert checkpoint_method(checkpoint_path(name)) == ('dp_concat' if name.endswith(DP_SUFFIX) else 'rev')
