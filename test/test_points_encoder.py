@@ -112,12 +112,13 @@ def test_bundled_rgb_checkpoints_still_load_and_step():
     from rev_ros.paths import checkpoint_path
     from sim_bridge.tasks import load_task
     from sim_bridge.world import SimWorld
+    from rev_core.methods import checkpoint_method, load_method
     bundled = sorted(p.parent for p in checkpoint_path().glob('*/config.json'))
     assert bundled
-    for ckpt in bundled:
-        pol = RevPolicy.from_checkpoint(ckpt)
+    for ckpt in bundled:  # the ReV checkpoints and the <task>_dp_concat baselines
+        pol = load_method(ckpt, checkpoint_method(ckpt))
         assert pol.cfg.encoder.type == 'rgb'
-        world = SimWorld(load_task(ckpt.name if ckpt.name in ('pick_place', 'lift', 'push') else 'pick_place'))
+        world = SimWorld(load_task(ckpt.name.removesuffix('_dp_concat')))
         try:
             world.reset(10000)
             rgb, _ = world.render()
