@@ -242,6 +242,10 @@ class RecipeConfig:
         split_std: standard deviation of i, as a fraction of N1.
         gripper_guard_steps: fine steps on each side of a gripper change that no blend window
             may reach (0 = the paper's recipe: any slot).
+        passed_point_prob: probability that a sample's history already went through a
+            synthetic referring action (slot 1 .. i, blended like the future one; beyond the
+            paper, whose histories are always the clean demonstration). What a policy sees once
+            it has passed a point. 0 = the paper's recipe.
     """
 
     perturb_prob: float = 0.7
@@ -252,6 +256,7 @@ class RecipeConfig:
     split_mean: float = 0.25
     split_std: float = 0.3
     gripper_guard_steps: int = 0
+    passed_point_prob: float = 0.0
 
     def __post_init__(self):
         _check(0.0 <= self.perturb_prob <= 1.0, 'perturb_prob must be in [0, 1]')
@@ -263,6 +268,7 @@ class RecipeConfig:
         _check(self.blend_half_window >= 1, 'blend_half_window must be >= 1')
         _check(self.split_std >= 0, 'split_std must be >= 0')
         _check(self.gripper_guard_steps >= 0, 'gripper_guard_steps must be >= 0')
+        _check(0.0 <= self.passed_point_prob <= 1.0, 'passed_point_prob must be in [0, 1]')
 
 
 @dataclass

@@ -18,6 +18,12 @@ many fine steps clear of every gripper change, and k is drawn only among the slo
 least half a window on each side. Meant to stop teaching the arm to leave the cube while the
 fingers close (what failed `detour` episodes did); on pick_place it lowered the success rates
 (README), so the bundled recipes keep it off.
+
+With `passed_point_prob` > 0 (beyond the paper), that share of the samples first gets a
+referring action in the history (slot kp in 1 .. i, blended the same way, no TPP label): in the
+paper's recipe k > i always, so a history that has been through a point, which is what the
+policy conditions on for the rest of an episode once it has passed one, is never seen in
+training. The future referring action (k > i) is then drawn as usual.
 """
 from __future__ import annotations
 
@@ -117,6 +123,27 @@ def guarded_windows(fine: np.ndarray, i: int, n1: int, n2: int, half_window: int
     return windows
 
 
+def passed_point(rng: np.random.Generator, fine: np.ndarray, i: int, n2: int, cfg: RecipeConfig) -> np.ndarray:
+    """With probability cfg.passed_point_prob (and i >= 1), `fine` blended through a perturbed
+    point at a history slot kp in 1 .. i (fine index kp (N2 - 1)); else `fine` itself. Draws
+    nothing from rng when the probability is 0, so the paper's recipe samples as before.
+
+    Args:
+        rng: random generator.
+        fine: (N, 8) actions.
+        i: history/future split (anchors 0 .. i are the history).
+        n2: actions per segment.
+        cfg: recipe configuration.
+
+    Returns:
+        (N, 8) actions.
+    """
+    if cfg.passed_point_prob <= 0 or i < 1 or rng.random() >= cfg.passed_point_prob:
+        return fine
+    c = int(rng.integers(1, i + 1)) * (n2 - 1)
+    return blend_point(fine, c, perturb_point(rng, fine[c, TRANS], cfg), cfg.blend_half_window)
+
+
 def apply_recipe(rng: np.random.Generator, fine: np.ndarray, n1: int, n2: int,
                  cfg: RecipeConfig) -> tuple[np.ndarray, int, int | None, np.ndarray | None]:
     """One augmented training trajectory.
@@ -134,6 +161,7 @@ def apply_recipe(rng: np.random.Generator, fine: np.ndarray, n1: int, n2: int,
         (3,) point (None likewise).
     """
     i = sample_split(rng, n1, cfg)
+    fine = passed_point(rng, fine, i, n2, cfg)
     if rng.random() >= cfg.perturb_prob:
         return fine, i, None, None
     left = right = cfg.blend_half_window

@@ -1,7 +1,7 @@
 """Data recipe: 7th-order blend continuity, exact hit, TPP labels; dataset batches."""
 import numpy as np
 
-from rev_core import actions as A
+from rev_core import actions as A, recipe
 from rev_core.config import RecipeConfig
 from rev_core.dataset import TrainingSet, nearest_image
 from rev_core.recipe import apply_recipe, blend_point, smoothstep7
@@ -121,3 +121,41 @@ def test_no_guard_is_the_papers_recipe_draw_for_draw():
     b = [apply_recipe(np.random.default_rng(s), fine, 20, 9, RecipeConfig(gripper_guard_steps=0))[2]
          for s in range(50)]
     assert a == b and any(k is not None and abs(k * 8 - 50) <= 16 for k in a)  # it does blend over grasps
+
+
+def test_passed_point_puts_a_referring_action_in_the_history():
+    n1, n2 = 20, 9
+    fine = _grasping_trajectory(n1, n2)
+    cfg = RecipeConfig(perturb_prob=0.0, passed_point_prob=1.0)
+    rng = np.random.default_rng(3)
+    moved_in_history = 0
+    for _ in range(200):
+        out, i, k, point = apply_recipe(rng, fine, n1, n2, cfg)
+        assert k is None and point is None  # no future referring action: no TPP label
+        moved = np.nonzero(np.abs(out[:, :3] - fine[:, :3]).max(axis=1) > 1e-9)[0]
+        if i == 0:
+            assert moved.size == 0  # nothing before the first anchor to pass
+            continue
+        assert moved.size > 0
+        peak = int(np.argmax(np.linalg.norm(out[:, :3] - fine[:, :3], axis=1)))
+        assert 1 <= peak // (n2 - 1) <= i and peak % (n2 - 1) == 0  # the point is a history anchor
+        moved_in_history += 1
+    assert moved_in_history > 100
+
+
+def test_passed_point_off_draws_nothing():
+    fine = _grasping_trajectory()
+    rng = np.random.default_rng(5)
+    state = rng.bit_generator.state
+    assert recipe.passed_point(rng, fine, 4, 9, RecipeConfig()) is fine
+    assert rng.bit_generator.state == state  # the paper's recipe samples draw for draw as before
+
+
+def test_passed_point_keeps_the_future_label():
+    n1, n2 = 20, 9
+    fine = _grasping_trajectory(n1, n2)
+    cfg = RecipeConfig(perturb_prob=1.0, passed_point_prob=1.0)
+    rng = np.random.default_rng(7)
+    for _ in range(100):
+        out, i, k, point = apply_recipe(rng, fine, n1, n2, cfg)
+        assert i < k <= n1 - 2 and np.array_equal(out[k * (n2 - 1), :3], point)
