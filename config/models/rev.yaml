@@ -61,6 +61,7 @@ recipe:
   split_mean: 0.25         # history/future split i ~ N(mean * n1, std * n1)
   split_std: 0.3
   gripper_guard_steps: 0   # fine steps around a gripper change no blend window reaches (0 = paper)
+  passed_point_prob: 0.0   # share of samples whose history already passed a synthetic referring action (0 = paper)
 train:
   steps: 6000
   batch_size: 64
