@@ -33,11 +33,21 @@ def test_pick_place_checkpoint_is_bundled():
 DP_SUFFIX = '_dp_concat'  # checkpoints/<task>_dp_concat: the task's dp_concat baseline
 
 
+def training_override(name: str) -> str:
+    """File name of the `--config-overrides` that the checkpoint's last training run names
+    (train_info.json), e.g. 'push_commanded.yaml'."""
+    run = json.loads((checkpoint_path(name) / 'train_info.json').read_text())['runs'][-1]
+    words = run['command'].split()
+    return Path(words[words.index('--config-overrides') + 1]).name
+
+
 @pytest.mark.parametrize('name', BUNDLED)
-def test_bundled_checkpoint_matches_its_task_override(name):
+def test_bundled_checkpoint_matches_the_override_it_was_trained_with(name):
     saved = json.loads((checkpoint_path(name) / 'config.json').read_text())
+    override_name = training_override(name)
     task = name.removesuffix(DP_SUFFIX)
-    override = yaml.safe_load(config_path('models', f'{task}.yaml').read_text())
+    assert override_name.startswith(task)  # a task's own override (push.yaml, push_commanded.yaml)
+    override = yaml.safe_load(config_path('models', override_name).read_text())
     for section, values in override.items():
         if not isinstance(values, dict):  # a top-level scalar such as labels
             assert saved.get(section) == values, section
