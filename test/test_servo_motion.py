@@ -117,3 +117,26 @@ def test_fast_braking_check_agrees_with_the_exact_one():
             assert np.all(np.asarray(ps) >= gen.lower) and np.all(np.asarray(ps) <= gen.upper)
         assert gen._can_brake_within_limits(q, qd, qdd) or not fast
     assert shortcut > 30  # the shortcut is taken in the common case
+
+
+def test_ruckig_numerical_error_brakes_instead_of_raising():
+    """A state from a `rev eval --task push` run (`out_of_reach`): joint 5 held at its limit, joint 6
+    decelerating, a goal 2 mrad away. Ruckig raised RuckigError ('error in step 2 in dof: 5 for t
+    sync') out of update(), which killed the evaluation (and would stop ik_node's command loop)."""
+    limits = MotionLimits()
+    gen = JointTrajectoryGenerator(limits, robot.ARM_LOWER, robot.ARM_UPPER, 1 / 240)
+    gen.reset([0.3637796268878081, 1.101208339158192, -0.9520964831204788, 0.3165553118265316,
+               1.209999999999994, -1.394012401062919],
+              [0.09042907596277713, -0.008873309437974868, -0.07530523642659152, 0.0122255917798426,
+               -7.388638554306777e-14, -0.09110916784460785],
+              [-2.90251638633475, 0, 1.358975791604204, 0, 0, 3.306523875817766])
+    goal = [0.3654525005415694, 1.100827250127193, -0.9536846230127345, 0.3170545351055338, 1.21,
+            -1.395686037945053]
+    gen.set_target(goal)
+    qs, qds, qdds = zip(*[gen.update() for _ in range(480)])
+    q, qd, qdd = np.array(qs), np.array(qds), np.array(qdds)
+    assert np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd))
+    assert np.all(np.abs(qd) <= np.asarray(limits.max_velocity) + 1e-9)
+    assert np.all(np.abs(qdd) <= np.asarray(limits.max_acceleration) + 1e-6)
+    assert np.all(q >= gen.lower - 1e-9) and np.all(q <= gen.upper + 1e-9)
+    assert np.all(np.abs(qd[-1]) < 1e-6)  # at rest after 2 s: braked, then (if it could) went to the goal

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from ruckig import (ControlInterface, InputParameter, OutputParameter, Result, Ruckig,
+from ruckig import (ControlInterface, InputParameter, OutputParameter, Result, Ruckig, RuckigError,
                     Synchronization, Trajectory)
 
 from rev_ros.paths import config_path
@@ -204,10 +204,10 @@ class JointTrajectoryGenerator:
         Returns:
             (q, qd, qdd): each (dof,) in rad, rad/s, rad/s^2; copies.
         """
-        result = self._otg.update(self._inp, self._out)
+        result = _ruckig_call(self._otg.update, self._inp, self._out)
         if result not in _RUNNING:
             self.stop()  # a goal Ruckig cannot reach (e.g. bad input): brake instead
-            result = self._otg.update(self._inp, self._out)
+            result = _ruckig_call(self._otg.update, self._inp, self._out)
         q, qd, qdd = (np.asarray(self._out.new_position), np.asarray(self._out.new_velocity),
                       np.asarray(self._out.new_acceleration))
         self.braking_for_limits = (result not in _RUNNING
@@ -234,7 +234,7 @@ class JointTrajectoryGenerator:
         self._write_current(self._brake_inp, q, qd, qdd)
         self._brake_inp.target_velocity = self._zero
         self._brake_inp.target_acceleration = self._zero
-        if self._brake_otg.calculate(self._brake_inp, self._brake_traj) not in _RUNNING:
+        if _ruckig_call(self._brake_otg.calculate, self._brake_inp, self._brake_traj) not in _RUNNING:
             return False
         # Ruckig's position_extrema are unreliable for the velocity interface: sample instead.
         duration = self._brake_traj.duration
@@ -244,11 +244,22 @@ class JointTrajectoryGenerator:
                 return False
         return True
 
+    def _fallback_brake_step(self):
+        """One cycle of braking without Ruckig (its calculation failed): each joint's speed falls
+        by at most max_acceleration * dt, the acceleration within its limit (jerk unbounded)."""
+        dv = np.clip(-self.qd, -self._acc * self.dt, self._acc * self.dt)
+        qd = self.qd + dv
+        q = self.q + 0.5 * (self.qd + qd) * self.dt
+        qdd = dv / self.dt
+        self._write_current(self._inp, q, qd, qdd)
+        return q, qd, qdd
+
     def _brake_step(self):
         """One cycle of braking from the current (safe) state; keeps the goal for later."""
         self._write_current(self._brake_inp, self.q, self.qd, self.qdd)
         self._brake_inp.target_velocity = self._zero
-        self._brake_otg.calculate(self._brake_inp, self._brake_traj)
+        if _ruckig_call(self._brake_otg.calculate, self._brake_inp, self._brake_traj) not in _RUNNING:
+            return self._fallback_brake_step()
         t = min(self.dt, self._brake_traj.duration)
         q, qd, qdd, _ = self._brake_traj.at_time(t, return_section=True)
         q, qd, qdd = np.asarray(q), np.asarray(qd), np.asarray(qdd)
@@ -262,3 +273,13 @@ class JointTrajectoryGenerator:
         inp.current_position = list(q)
         inp.current_velocity = list(qd)
         inp.current_acceleration = list(qdd)
+
+
+def _ruckig_call(fn, *args):
+    """fn(*args) for a Ruckig update / calculate, with a RuckigError (raised on some numerical
+    edge cases: 'error in step 2 ... for t sync', a tiny move of a joint held at its limit while
+    another decelerates) returned as Result.Error, so the caller brakes instead of dying."""
+    try:
+        return fn(*args)
+    except RuckigError:
+        return Result.Error
