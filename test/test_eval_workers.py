@@ -7,22 +7,10 @@ import sys
 import numpy as np
 import pytest
 
-from rev_core.synthetic import make_demos, tiny_config
-from rev_core.train import train
 from rev_ros.evaluation.harness import run_in_process, wilson_interval
 
 GRID = [('rev', 'via'), ('rev', 'plain'), ('none', 'detour'), ('dp_concat', 'ood_0.2'), ('guided', 'via'),
         ('rev', 'moving')]
-
-
-@pytest.fixture(scope='module')
-def tiny_checkpoints(tmp_path_factory):
-    """A ReV and a dp_concat checkpoint of 4 anchors x 3 steps (a 6-step episode), 2 steps trained."""
-    root = tmp_path_factory.mktemp('tiny')
-    demos = make_demos(3, seed=0)
-    for method in ('rev', 'dp_concat'):
-        train(demos, tiny_config(n1=4, n2=3, steps=2), root / method, progress=False, method=method)
-    return root / 'rev', root / 'dp_concat'
 
 
 def test_outcomes_do_not_depend_on_the_number_of_workers(tiny_checkpoints, tmp_path):

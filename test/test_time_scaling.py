@@ -44,3 +44,15 @@ def test_joint_speed_limits_stretch_more_than_cartesian_alone():
     cart = step_durations(poses, DT, 0.15)
     joint = step_durations(poses, DT, 0.15, np.linalg.pinv(kin.jacobian(q)), np.full(6, 1.0))
     assert cart[0] == DT and joint[0] > 5 * DT
+
+
+def test_stretch_is_capped_for_a_point_the_arm_cannot_reach():
+    start, end = np.array([0.25, 0.0, 0.2]), np.array([0.25, 0.0, 2.0])  # 1.8 m up in 0.27 s
+    targets = _segment(start, end)
+    free = time_scale(np.concatenate([start, QUAT]), targets, DT, 0.15)
+    capped = time_scale(np.concatenate([start, QUAT]), targets, DT, 0.15, dwell=2, max_stretch=16.0)
+    assert len(free) > 16 * len(targets)  # 12 s at 0.15 m/s without the cap
+    assert 15 * len(targets) <= len(capped) - 2 <= 16 * len(targets)
+    np.testing.assert_array_equal(capped[-3][0], targets[-1][0])  # the anchor is still exact
+    heights = np.array([p[2] for p, _ in capped])
+    assert np.all(np.diff(heights[:-2]) > 0)  # evenly slower along the same path

@@ -24,6 +24,7 @@ policy_node:
     time_scale_referring: true
     referring_max_speed_mps: 0.15
     referring_dwell: 4
+    referring_max_stretch: 16.0  # a time-scaled segment lasts at most 16x its plan (unreachable points)
     lead_moving_points: true  # aim a moving point where it will be when the arm gets there
     point_lead_s: 0.1         # lead beyond the planned time to the anchor (servo lag), s
     base_frame: base_link

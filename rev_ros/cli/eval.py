@@ -24,6 +24,9 @@ def add_parser(sub):
     p.add_argument('--repeats', type=int, default=1,
                    help='runs per seed with different sampler noise (for the rev report trajectory figure)')
     p.add_argument('--out', default='out/eval', help='directory for results.json and results.md')
+    p.add_argument('--resume', action='store_true',
+                   help='continue an interrupted run of the same evaluation in --out from its journal '
+                        '(episodes.jsonl), running only the episodes it lacks')
     p.set_defaults(func=run)
 
 

@@ -16,7 +16,10 @@ Methods (all through the same PolicyController and ArmServo, built by rev_core.m
 
 Episodes run in worker processes (`workers`); each episode reseeds the policy's sampler with
 the scene seed and rebuilds the servo, so outcomes do not depend on the number of workers or
-on which worker ran which episode.
+on which worker ran which episode. An episode that raises is scored as a failure of kind
+'error' (with the message) instead of ending the run, and every finished roll-out is appended
+to a journal (`rev_ros.evaluation.journal`) as it comes, so a crash or Ctrl-C keeps what was
+done and `rev eval --resume` runs only the rest.
 """
 from __future__ import annotations
 
@@ -49,7 +52,7 @@ DP_METHODS = ('dp_concat',)  # need a dp_concat checkpoint; 'guided' prefers one
 BASELINE_SETTINGS = ('via', 'detour')
 EPSILON_M = 0.05
 Z95 = 1.959963984540054
-FAILURES = ('grasp_missed', 'dropped', 'placed_outside_target', 'time_out', 'point_missed', 'other')
+FAILURES = ('grasp_missed', 'dropped', 'placed_outside_target', 'time_out', 'point_missed', 'other', 'error')
 LIFTED_M = 0.02   # object raised this much above its start counts as lifted
 CLOSED_BELOW_M = 0.04  # commanded opening below this is 'closed'
 GRASP_WINDOW_S = 1.0  # the grasp offset is the closest tcp approach this long after closing
@@ -78,6 +81,8 @@ class EpisodeOutcome:
         gripper_changes: anchors of the executed history where the gripper command changed
             (ReV's heads; [] otherwise): with `slots`, where a point was visited relative to
             the grasp and the release.
+        wall_s: seconds the roll-out took (shared by the settings of one POINT_BLIND roll-out).
+        error: the exception of an episode that raised (failure 'error'), else None.
     """
 
     task: str
@@ -94,6 +99,8 @@ class EpisodeOutcome:
     rep: int = 0
     slots: list = field(default_factory=list)
     gripper_changes: list = field(default_factory=list)
+    wall_s: float = 0.0
+    error: str | None = None
 
 
 def slot_record(policy) -> tuple[list, list]:
@@ -283,6 +290,27 @@ class EpisodeRunner:
         """
         method, settings, seed = job[:3]
         rep = int(job[3]) if len(job) > 3 else 0
+        t0 = time.perf_counter()
+        try:
+            outcomes = self._run_group(method, settings, seed, rep)
+        except Exception as err:  # one broken episode is scored, not fatal to the run
+            self.policies.pop(method, None)  # rebuilt from the checkpoint for the next episode
+            return [self._errored(method, s, seed, rep, err) for s in settings]
+        for o in outcomes:
+            o.wall_s = (time.perf_counter() - t0) / (1 if method in POINT_BLIND else len(settings))
+        return outcomes
+
+    def _errored(self, method, setting, seed, rep, err) -> EpisodeOutcome:
+        """The outcome of an episode that raised `err`: a failure of kind 'error'."""
+        try:
+            points = np.asarray(self.settings.setting(setting, self.world, seed).points, dtype=float).reshape(-1, 3)
+        except Exception:
+            points = np.zeros((0, 3))
+        return EpisodeOutcome(self.task.name, setting, method, int(seed), False, None, np.zeros((0, 3), np.float32),
+                              float(self.task.dt), 'error', None, points, rep,
+                              error=f'{type(err).__name__}: {err}'[:500])
+
+    def _run_group(self, method, settings, seed, rep) -> list:
         if method not in POINT_BLIND or len(settings) == 1:
             return [self._run_one(method, s, seed, rep) for s in settings]
         specs = [self.settings.setting(s, self.world, seed) for s in settings]
@@ -439,7 +467,7 @@ def _worker_run(indexed_job):
 
 def run_in_process(task_name: str, checkpoint, seeds, grid, progress: bool = True, workers: int = 1,
                    dp_checkpoint=None, guidance_scale: float = 0.5, cache_dir='out/cache/expert_paths',
-                   repeats: int = 1, ddim_steps: int | None = None):
+                   repeats: int = 1, ddim_steps: int | None = None, journal=None):
     """Evaluate (method, setting) pairs of `grid` on `seeds` in the in-process path.
 
     Args:
@@ -455,6 +483,8 @@ def run_in_process(task_name: str, checkpoint, seeds, grid, progress: bool = Tru
         repeats: runs per (method, setting, seed) with different sampler noise (rows then
             count every run; meant for the trajectory figure, not for the tables).
         ddim_steps: DDIM steps of every sampler (None: the checkpoints' own).
+        journal: a rev_ros.evaluation.journal.Journal: its finished episodes are not run
+            again, and every new one is appended to it as it finishes (None: no journal).
 
     Returns:
         A list of EpisodeOutcome in (method, setting, seed, rep) order of the grid and seeds.
@@ -463,23 +493,28 @@ def run_in_process(task_name: str, checkpoint, seeds, grid, progress: bool = Tru
     spec = EvalSpec(task_name, str(checkpoint), None if dp_checkpoint is None else str(dp_checkpoint),
                     guidance_scale, None if cache_dir is None else str(cache_dir), ddim_steps)
     jobs = [(m, s, int(seed), r) for m, s in grid for seed in seeds for r in range(max(1, repeats))]
-    outcomes = [None] * len(jobs)
-    bar = tqdm(total=len(jobs), desc=f'eval {task_name} ({workers} worker{"s" if workers > 1 else ""})',
-               unit='ep', disable=not progress)
+    done = {} if journal is None else journal.done
+    outcomes = [done.get(job) for job in jobs]
+    todo = [i for i, o in enumerate(outcomes) if o is None]
+    bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit='ep', disable=not progress,
+               desc=f'eval {task_name} ({workers} worker{"s" if workers > 1 else ""})')
     t0 = time.perf_counter()
-    groups = group_jobs(jobs)
+    groups = [([todo[i] for i in indices], job) for indices, job in group_jobs([jobs[i] for i in todo])]
     try:
         for indices, group in _results(spec, groups, workers):
             for index, outcome in zip(indices, group):
                 outcomes[index] = outcome
+            if journal is not None:
+                journal.append(group)
             bar.update(len(indices))
             bar.set_postfix(method=group[-1].method, setting=group[-1].setting)
     finally:
         bar.close()
     if progress:
         wall = time.perf_counter() - t0
-        print(f'{len(jobs)} episodes ({len(groups)} roll-outs) in {wall:.1f} s '
-              f'({len(jobs) / max(wall, 1e-9):.2f} episodes/s, {workers} workers)')
+        resumed = f', {len(jobs) - len(todo)} from the journal' if len(todo) < len(jobs) else ''
+        print(f'{len(todo)} episodes ({len(groups)} roll-outs) in {wall:.1f} s '
+              f'({len(todo) / max(wall, 1e-9):.2f} episodes/s, {workers} workers){resumed}')
     return outcomes
 
 
@@ -539,11 +574,13 @@ def summarise(outcomes, sms_lambda: float):
         groups.setdefault((o.task, o.setting, o.method), []).append(o)
     rows = []
     for (task, setting, method), group in groups.items():
-        has_point = group[0].min_distance_m is not None
+        has_point = any(o.min_distance_m is not None for o in group)
         n = len(group)
-        dist = np.array([o.min_distance_m if has_point else 0.0 for o in group])
+        dist = np.array([(np.inf if o.min_distance_m is None else o.min_distance_m) if has_point else 0.0
+                         for o in group])  # an episode that raised never reached its point
         succ = np.array([o.task_success for o in group], dtype=bool)
         paths = [o.tcp_path for o in group]
+        moved = [p for p in paths if len(p) >= 4]  # an episode that raised has no path
         reached = dist <= EPSILON_M
         ok = reached & succ
         failures = {name: 0 for name in FAILURES}
@@ -559,8 +596,10 @@ def summarise(outcomes, sms_lambda: float):
             'SuR_ci': list(wilson_interval(int(ok.sum()), n)),
             'SmS': (float(np.mean([metrics.smoothness(p, sms_lambda) for p, k in zip(paths, ok) if k]))
                     if ok.any() else None),
-            'jerk': float(np.mean([metrics.rms_jerk(p, group[0].dt) for p in paths])),
-            'mean_min_distance_m': float(np.mean(dist)) if has_point else None,
+            'jerk': float(np.mean([metrics.rms_jerk(p, group[0].dt) for p in moved])) if moved else float('nan'),
+            'mean_min_distance_m': float(np.mean(dist[np.isfinite(dist)])) if has_point and np.isfinite(dist).any()
+            else None,
+            'wall_s_per_episode': float(np.mean([o.wall_s for o in group])),
             'failures': {k: v for k, v in failures.items() if v},
             'mean_grasp_miss_offset_m': float(np.mean(offsets)) if offsets else None,
         })
@@ -578,7 +617,7 @@ def _pct_ci(x, ci):
 def _failures(counts: dict, grasp_offset_m=None) -> str:
     """'grasp 6 (2.1 cm) point 1': counts per failure, the mean tcp-object offset of the missed grasps."""
     short = {'grasp_missed': 'grasp', 'dropped': 'drop', 'placed_outside_target': 'place', 'time_out': 'time',
-             'point_missed': 'point', 'other': 'other'}
+             'point_missed': 'point', 'other': 'other', 'error': 'error'}
     parts = []
     for k, v in counts.items():
         extra = f' ({100 * grasp_offset_m:.1f} cm)' if k == 'grasp_missed' and grasp_offset_m is not None else ''

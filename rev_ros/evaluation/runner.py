@@ -8,6 +8,7 @@ from pathlib import Path
 
 from rev_ros.evaluation import harness as evaluation
 from rev_ros.evaluation.harness import METHODS, SETTINGS, default_grid
+from rev_ros.evaluation.journal import Journal, JournalMismatch
 
 
 PATHS_FILE = 'results_paths.npz'
@@ -37,6 +38,32 @@ def grid_from_args(args, dp_available: bool = True):
     return [(m, s) for m in methods for s in settings]
 
 
+def open_journal(args, checkpoint, dp_checkpoint) -> Journal:
+    """The episode journal of --out (resumed with --resume; see rev_ros.evaluation.journal)."""
+    header = {'task': args.task, 'checkpoint': str(checkpoint),
+              'dp_checkpoint': None if dp_checkpoint is None else str(dp_checkpoint),
+              'guidance_scale': getattr(args, 'guidance_scale', 0.5), 'ddim_steps': getattr(args, 'ddim_steps', None)}
+    journal = Journal(args.out, header, resume=getattr(args, 'resume', False))
+    if journal.done:
+        print(f'rev eval: resuming: {len(journal.done)} episodes from {journal.path}')
+    if journal.set_aside is not None:
+        print(f'rev eval: an unfinished run\'s journal was moved to {journal.set_aside} (--resume continues one)')
+    return journal
+
+
+def report_errors(outcomes) -> None:
+    """One warning line per kind of episode that raised (they are scored as failures)."""
+    errors = [o for o in outcomes if o.failure == 'error']
+    if not errors:
+        return
+    kinds = {}
+    for o in errors:
+        kinds.setdefault(o.error, []).append(f'{o.method}/{o.setting}/{o.seed}')
+    for message, where in kinds.items():
+        print(f'rev eval: WARNING: {len(where)} episode(s) raised {message} (first: {where[0]}); '
+              f'scored as failures', file=sys.stderr)
+
+
 def evaluate(args) -> int:
     """Run `rev eval` (args: its namespace), print the table, write results.{json,md}; exit code."""
     from rev_ros.paths import checkpoint_path
@@ -47,7 +74,7 @@ def evaluate(args) -> int:
     if dp_checkpoint is None and any(m in evaluation.DP_METHODS for m, _ in grid):
         raise SystemExit('rev eval: dp_concat needs --dp-checkpoint (train one with `rev train --method dp_concat`)')
     workers = max(1, int(getattr(args, 'workers', 1) or 1))
-    start = time.perf_counter()
+    start, journal = time.perf_counter(), None
     from rev_core.checkpoint import CheckpointError
     from rev_core.policy import RevPolicy
     try:
@@ -56,14 +83,25 @@ def evaluate(args) -> int:
             from rev_ros.evaluation.through_nodes import run_through_nodes
             outcomes = run_through_nodes(args.task, checkpoint, seeds, grid, dp_checkpoint=dp_checkpoint)
         else:
-            outcomes = evaluation.run_in_process(args.task, checkpoint, seeds, grid, workers=workers,
-                                                 dp_checkpoint=dp_checkpoint,
-                                                 guidance_scale=getattr(args, 'guidance_scale', 0.5),
-                                                 repeats=getattr(args, 'repeats', 1),
-                                                 ddim_steps=getattr(args, 'ddim_steps', None))
+            journal = open_journal(args, checkpoint, dp_checkpoint)
+            try:
+                outcomes = evaluation.run_in_process(args.task, checkpoint, seeds, grid, workers=workers,
+                                                     dp_checkpoint=dp_checkpoint,
+                                                     guidance_scale=getattr(args, 'guidance_scale', 0.5),
+                                                     repeats=getattr(args, 'repeats', 1),
+                                                     ddim_steps=getattr(args, 'ddim_steps', None), journal=journal)
+            except KeyboardInterrupt:
+                journal.close()
+                print(f'\nrev eval: interrupted; {len(journal.done)} finished episodes are kept in {journal.path} '
+                      f'(continue with the same command and --resume)', file=sys.stderr)
+                return 130
     except CheckpointError as err:  # one clear line, no traceback
         print(f'rev eval: unusable checkpoint: {err}', file=sys.stderr)
         return 1
+    except JournalMismatch as err:
+        print(f'rev eval: {err}', file=sys.stderr)
+        return 2
+    report_errors(outcomes)
     rows = evaluation.summarise(outcomes, args.sms_lambda)
     table = evaluation.markdown_table(rows)
     out = Path(args.out)
@@ -76,10 +114,13 @@ def evaluate(args) -> int:
             'guided_on': 'dp_concat checkpoint' if dp_checkpoint is not None else 'ReV checkpoint (GDH, point withheld)',
             'guidance_scale': getattr(args, 'guidance_scale', 0.5), 'paths_file': PATHS_FILE,
             'ddim_steps': getattr(args, 'ddim_steps', None),
+            'errors': sum(o.failure == 'error' for o in outcomes),
             'command': 'rev ' + shlex.join(sys.argv[1:])}
     (out / 'results.json').write_text(json.dumps({'meta': meta, 'rows': rows,
                                                   'episodes': evaluation.outcome_records(outcomes)}, indent=2))
     evaluation.save_paths(out / PATHS_FILE, outcomes)
+    if journal is not None:
+        journal.close(remove=True)  # everything is in results.json now
     header = (f'Checkpoint `{checkpoint}`, task `{args.task}`, seeds {seeds[0]}..{seeds[-1]} '
               f'({len(seeds)} episodes per row), {meta["path"]} path, SmS lambda {args.sms_lambda} m.\n\n')
     (out / 'results.md').write_text(header + table + '\n')

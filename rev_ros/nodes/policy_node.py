@@ -153,7 +153,8 @@ class PolicyNode(Node):
         from rev_ros.rollout.policy_controller import ControllerConfig
         return ControllerConfig(control_dt=1.0 / cfg.control_rate_hz, time_scale_referring=cfg.time_scale_referring,
                                 referring_max_speed_mps=cfg.referring_max_speed_mps,
-                                referring_dwell=cfg.referring_dwell, lead_moving_points=cfg.lead_moving_points,
+                                referring_dwell=cfg.referring_dwell,
+                                referring_max_stretch=cfg.referring_max_stretch, lead_moving_points=cfg.lead_moving_points,
                                 point_lead_s=cfg.point_lead_s)
 
     def _apply_config(self, cfg):

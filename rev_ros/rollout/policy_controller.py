@@ -44,6 +44,8 @@ class ControllerConfig:
         referring_max_speed_mps: tcp speed limit on those segments, m/s.
         joint_speed_fraction: fraction of config/motion_limits.yaml's joint speeds allowed there.
         referring_dwell: targets holding a referring anchor once it is reached.
+        referring_max_stretch: a time-scaled segment lasts at most this many times its plan
+            (16: above the 10x measured for feasible points on lift, ood_0.4 and moving).
         lead_moving_points: aim a moving point at where it will be (module docstring).
         point_lead_s: extra lead beyond the planned time to the anchor (the tracking lag of the
             servo behind its targets), s.
@@ -58,6 +60,7 @@ class ControllerConfig:
     referring_max_speed_mps: float = 0.15
     joint_speed_fraction: float = 0.6
     referring_dwell: int = 4
+    referring_max_stretch: float = 16.0
     lead_moving_points: bool = True
     point_lead_s: float = 0.1
     point_track_s: float = 0.5
@@ -206,7 +209,8 @@ class PolicyController:
         from rev_ros.rollout.time_scaling import time_scale
         pinv, max_qd = self._joint_model(q6)
         scaled = time_scale(segment.poses[0], chunk, self.cfg.control_dt, self.cfg.referring_max_speed_mps,
-                            pinv, max_qd, self.cfg.referring_dwell if ends else 0)
+                            pinv, max_qd, self.cfg.referring_dwell if ends else 0,
+                            self.cfg.referring_max_stretch)
         self.added_steps = getattr(self, 'added_steps', 0) + len(scaled) - len(chunk)
         return scaled
 

@@ -10,6 +10,8 @@ space: each step gets the duration its Cartesian speed and its joint speeds need
 and the path is resampled at dt over the longer duration (positions linear, quaternions
 normalised-linear between the planned poses), so the last target is still exactly the anchor.
 `dwell` targets holding the anchor follow, so the tracking lag closes before the path turns.
+The stretch is capped (`max_stretch` times the planned duration): a point the arm cannot reach
+(2 m up, say) would otherwise slow the segment for a motion that never happens (44x, 27 s).
 """
 import numpy as np
 
@@ -62,21 +64,34 @@ def _pose_at(poses: np.ndarray, times: np.ndarray, t: float) -> np.ndarray:
 
 
 def time_scale(start_pose, targets: list, dt: float, max_speed: float, jacobian_pinv=None,
-               max_joint_speed=None, dwell: int = 0) -> list:
+               max_joint_speed=None, dwell: int = 0, max_stretch: float = float('inf')) -> list:
     """Stretch `targets` [(pose7, opening_m), ...] in time where they are too fast.
 
     The positions and the final pose are kept (the last target is returned unchanged);
     a segment within the limits comes back as it was, plus `dwell` copies of its last target.
 
+    Args:
+        start_pose: (7,) pose the segment starts from.
+        targets: the segment's targets at dt.
+        dt: control period, s.
+        max_speed: tcp speed limit, m/s.
+        jacobian_pinv, max_joint_speed: see step_durations.
+        dwell: copies of the last target appended.
+        max_stretch: the scaled segment lasts at most this many times len(targets) * dt.
+
     Returns:
-        [(pose7, opening_m), ...] with at least len(targets) + dwell entries.
+        [(pose7, opening_m), ...] with at least len(targets) + dwell entries and at most
+        ceil(max_stretch * len(targets)) + dwell.
     """
     if not targets:
         return []
     poses = np.vstack([np.asarray(start_pose, dtype=float)[None]] + [np.asarray(p, float)[None] for p, _ in targets])
     tau = step_durations(poses, dt, max_speed, jacobian_pinv, max_joint_speed)
-    total = float(np.sum(tau))
     count = len(targets)
+    cap = float(max_stretch) * count * dt
+    if np.sum(tau) > cap:  # an unreachable point: stretch no further than the cap, evenly
+        tau = tau * (cap / float(np.sum(tau)))
+    total = float(np.sum(tau))
     if total > count * dt * (1 + 1e-9):
         times = np.concatenate([[0.0], np.cumsum(tau)])
         count = int(np.ceil(total / dt - 1e-9))
