@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -110,6 +110,7 @@ class SceneSettings:
         self.task = task
         self.solver = IkSolver(PiperKinematics(), load_ik_config())
         self.expert = ExpertPaths(task, cache_dir)
+        self._made: dict = {}  # (name, seed) -> ReferringSetting: deterministic per seed, asked per method
 
     def facts(self, world, seed: int) -> SceneFacts:
         """SceneFacts of `world` just after world.reset(seed)."""
@@ -118,8 +119,12 @@ class SceneSettings:
                           world.goal_position(), reach, lambda: self.expert.get(world, seed))
 
     def setting(self, name: str, world, seed: int):
-        """ReferringSetting of `name` for seed; leaves `world` reset to seed."""
-        world.reset(seed)
-        setting = make_setting(name, self.facts(world, seed))
-        world.reset(seed)
-        return setting
+        """ReferringSetting of `name` for seed, made once per (name, seed) (it depends on nothing
+        else); a newly made one leaves `world` reset to seed."""
+        key = (name, int(seed))
+        if key not in self._made:
+            world.reset(seed)
+            self._made[key] = make_setting(name, self.facts(world, seed))
+            world.reset(seed)
+        made = self._made[key]
+        return replace(made, points=np.array(made.points, dtype=float, copy=True))  # callers may keep and move them
