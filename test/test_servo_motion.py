@@ -140,3 +140,22 @@ def test_ruckig_numerical_error_brakes_instead_of_raising():
     assert np.all(np.abs(qdd) <= np.asarray(limits.max_acceleration) + 1e-6)
     assert np.all(q >= gen.lower - 1e-9) and np.all(q <= gen.upper + 1e-9)
     assert np.all(np.abs(qd[-1]) < 1e-6)  # at rest after 2 s: braked, then (if it could) went to the goal
+
+
+def test_fallback_braking_step_slows_within_the_acceleration_limit_to_rest(monkeypatch):
+    """When Ruckig cannot even compute a braking trajectory, each cycle takes at most
+    max_acceleration * dt off every joint's speed, never reverses it, and reaches rest."""
+    from rev_ros.arm import motion
+    limits = MotionLimits()
+    gen = JointTrajectoryGenerator(limits, robot.ARM_LOWER, robot.ARM_UPPER, 1 / 240)
+    vmax = np.asarray(limits.max_velocity)
+    gen.reset(np.zeros(6), 0.8 * vmax * np.array([1, -1, 1, -1, 1, -1]))
+    monkeypatch.setattr(motion, '_ruckig_call', lambda fn, *args: motion.Result.Error)  # every calculation fails
+    acc = np.asarray(limits.max_acceleration)
+    prev = gen.qd.copy()
+    for _ in range(2000):
+        q, qd, qdd = gen.update()
+        assert np.all(np.abs(qd - prev) <= acc * gen.dt + 1e-12) and np.all(qd * prev >= 0)
+        assert np.all(np.abs(qdd) <= acc + 1e-9) and np.all(np.isfinite(q))
+        prev = qd
+    assert np.all(qd == 0.0)

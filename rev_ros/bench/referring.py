@@ -134,12 +134,8 @@ def _spin(executor, seconds=0.0, until=None, timeout=None):
 
 
 def _call(executor, client):
-    from std_srvs.srv import Trigger
-    if not client.wait_for_service(timeout_sec=30.0):
-        raise TimeoutError(f'{client.srv_name} not available')
-    future = client.call_async(Trigger.Request())
-    executor.spin_until_future_complete(future, timeout_sec=30.0)
-    return future.result()
+    from rev_ros.nodes.services import call_trigger
+    return call_trigger(client, executor, timeout_s=30.0)
 
 
 def _measure_point(probe, point, t_pub, t_end) -> dict:

@@ -14,6 +14,7 @@ from rev_msgs_py import qos, topics
 from rev_msgs_py.geometry import make_point_stamped
 from rev_msgs_py.image import to_rgb
 from rev_msgs_py.status import status_values
+from rev_ros.nodes.services import call_trigger
 
 
 class DemoObserver(Node):
@@ -71,13 +72,7 @@ class DemoObserver(Node):
 
     def call(self, client, executor, timeout_s: float = 10.0):
         """Call a std_srvs/Trigger service; returns the response or raises TimeoutError."""
-        if not client.wait_for_service(timeout_sec=timeout_s):
-            raise TimeoutError(f'service {client.srv_name} not available after {timeout_s} s')
-        future = client.call_async(Trigger.Request())
-        executor.spin_until_future_complete(future, timeout_sec=timeout_s)
-        if not future.done():
-            raise TimeoutError(f'service {client.srv_name} did not answer in {timeout_s} s')
-        return future.result()
+        return call_trigger(client, executor, timeout_s)
 
     def publish_point(self, point) -> None:
         """Publish the referring point in base_link."""
