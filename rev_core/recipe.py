@@ -140,8 +140,21 @@ def passed_point(rng: np.random.Generator, fine: np.ndarray, i: int, n2: int, cf
     """
     if cfg.passed_point_prob <= 0 or i < 1 or rng.random() >= cfg.passed_point_prob:
         return fine
-    c = int(rng.integers(1, i + 1)) * (n2 - 1)
-    return blend_point(fine, c, perturb_point(rng, fine[c, TRANS], cfg), cfg.blend_half_window)
+    return referring_action(rng, fine, int(rng.integers(1, i + 1)), n2, cfg)[0]
+
+
+def referring_action(rng: np.random.Generator, fine: np.ndarray, k: int, n2: int, cfg: RecipeConfig,
+                     left: int | None = None, right: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """A synthetic referring action at anchor k: its translation perturbed (perturb_point) and
+    blended into `fine` over (left, right) fine steps (default: the blend half window).
+
+    Returns:
+        ((N, 8) blended actions, (3,) the point).
+    """
+    c = k * (n2 - 1)
+    point = perturb_point(rng, fine[c, TRANS], cfg)
+    left = cfg.blend_half_window if left is None else left
+    return blend_point(fine, c, point, left, right), point
 
 
 def apply_recipe(rng: np.random.Generator, fine: np.ndarray, n1: int, n2: int,
@@ -173,6 +186,5 @@ def apply_recipe(rng: np.random.Generator, fine: np.ndarray, n1: int, n2: int,
         left, right = windows[k]
     else:
         k = int(rng.integers(i + 1, n1 - 1))  # i+1 .. N1-2
-    c = k * (n2 - 1)
-    point = perturb_point(rng, fine[c, TRANS], cfg)
-    return blend_point(fine, c, point, left, right), i, k, point
+    fine, point = referring_action(rng, fine, k, n2, cfg, left, right)
+    return fine, i, k, point
