@@ -257,6 +257,7 @@ class RecipeConfig:
     split_std: float = 0.3
     gripper_guard_steps: int = 0
     passed_point_prob: float = 0.0
+    referring_slots: list = field(default_factory=list)
 
     def __post_init__(self):
         _check(0.0 <= self.perturb_prob <= 1.0, 'perturb_prob must be in [0, 1]')
@@ -269,6 +270,8 @@ class RecipeConfig:
         _check(self.split_std >= 0, 'split_std must be >= 0')
         _check(self.gripper_guard_steps >= 0, 'gripper_guard_steps must be >= 0')
         _check(0.0 <= self.passed_point_prob <= 1.0, 'passed_point_prob must be in [0, 1]')
+        self.referring_slots = sorted({int(k) for k in self.referring_slots})
+        _check(all(k >= 1 for k in self.referring_slots), 'referring_slots must be >= 1')
 
 
 @dataclass

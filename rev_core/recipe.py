@@ -19,6 +19,12 @@ least half a window on each side. Meant to stop teaching the arm to leave the cu
 fingers close (what failed `detour` episodes did); on pick_place it lowered the success rates
 (README), so the bundled recipes keep it off.
 
+With `referring_slots` (beyond the paper) k is drawn only among the listed slots after i (a
+sample without one gets no referring action): push pushes the block over fixed anchors (fine
+steps 54-96 of the expert, anchors 6.75-12 for N2 = 9), and a referring action drawn there
+shifts the push itself in the training trajectory (with the 16-step window, by 75% of the
+perturbation for k = 6), teaching pushes that miss the block.
+
 With `passed_point_prob` > 0 (beyond the paper), that share of the samples first gets a
 referring action in the history (slot kp in 1 .. i, blended the same way, no TPP label): in the
 paper's recipe k > i always, so a history that has been through a point, which is what the
@@ -178,12 +184,19 @@ def apply_recipe(rng: np.random.Generator, fine: np.ndarray, n1: int, n2: int,
     if rng.random() >= cfg.perturb_prob:
         return fine, i, None, None
     left = right = cfg.blend_half_window
+    allowed = set(cfg.referring_slots)
     if cfg.gripper_guard_steps > 0:
         windows = guarded_windows(fine, i, n1, n2, cfg.blend_half_window, cfg.gripper_guard_steps)
+        windows = {k: w for k, w in windows.items() if not allowed or k in allowed}
         if not windows:
             return fine, i, None, None
         k = int(list(windows)[rng.integers(len(windows))])
         left, right = windows[k]
+    elif allowed:
+        slots = [k for k in range(i + 1, n1 - 1) if k in allowed]
+        if not slots:
+            return fine, i, None, None
+        k = slots[int(rng.integers(len(slots)))]
     else:
         k = int(rng.integers(i + 1, n1 - 1))  # i+1 .. N1-2
     fine, point = referring_action(rng, fine, k, n2, cfg, left, right)

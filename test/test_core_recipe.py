@@ -159,3 +159,33 @@ def test_passed_point_keeps_the_future_label():
     for _ in range(100):
         out, i, k, point = apply_recipe(rng, fine, n1, n2, cfg)
         assert i < k <= n1 - 2 and np.array_equal(out[k * (n2 - 1), :3], point)
+
+
+def test_referring_slots_keep_the_points_out_of_the_other_anchors():
+    from rev_core.config import RecipeConfig
+    from rev_core.recipe import apply_recipe
+    n1, n2 = 16, 9
+    fine = np.zeros(((n1 - 1) * (n2 - 1) + 1, 8))
+    fine[:, 0] = np.linspace(0.2, 0.4, len(fine))
+    cfg = RecipeConfig(perturb_prob=1.0, referring_slots=[1, 2, 3, 4, 5, 14])
+    ks, none = set(), 0
+    for seed in range(400):
+        out, i, k, point = apply_recipe(np.random.default_rng(seed), fine, n1, n2, cfg)
+        if k is None:
+            none += 1
+            continue
+        ks.add(k)
+        assert k > i and k in cfg.referring_slots
+        np.testing.assert_array_equal(out[k * (n2 - 1), :3], point)
+        moved = np.flatnonzero(np.any(out[:, :3] != fine[:, :3], axis=1))
+        if k <= 5:
+            assert moved.max() <= 5 * (n2 - 1) + cfg.blend_half_window  # the push (fine 54..96) untouched
+    assert ks == {1, 2, 3, 4, 5, 14} and none == 0  # slot 14 is after every split (i <= N1 - 3)
+    early = RecipeConfig(perturb_prob=1.0, referring_slots=[1, 2, 3])
+    for seed in range(100):
+        _, i, k, _ = apply_recipe(np.random.default_rng(seed), fine, n1, n2, early)
+        assert (k is None) == (i >= 3)  # no listed slot after the split: no referring action
+    paper = RecipeConfig(perturb_prob=1.0)
+    a = apply_recipe(np.random.default_rng(3), fine, n1, n2, paper)
+    b = apply_recipe(np.random.default_rng(3), fine, n1, n2, RecipeConfig(perturb_prob=1.0, referring_slots=[]))
+    assert a[1:3] == b[1:3] and np.array_equal(a[0], b[0])

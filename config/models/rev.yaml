@@ -62,6 +62,7 @@ recipe:
   split_std: 0.3
   gripper_guard_steps: 0   # fine steps around a gripper change no blend window reaches (0 = paper)
   passed_point_prob: 0.0   # share of samples whose history already passed a synthetic referring action (0 = paper)
+  referring_slots: []      # anchors a synthetic referring action may be drawn at ([] = every slot after the split: paper)
 train:
   steps: 6000
   batch_size: 64
