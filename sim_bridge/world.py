@@ -140,7 +140,10 @@ class SimWorld:
     def clamp_command(self, q7) -> np.ndarray:
         """Clip a (7,) command into the joint limits and 0 .. 0.08 m gripper opening."""
         q7 = np.asarray(q7, dtype=float)
-        return np.append(np.clip(q7[:6], self.lower, self.upper), np.clip(q7[6], 0.0, GRIPPER_MAX_M))
+        out = np.empty(7)
+        np.minimum(np.maximum(q7[:6], self.lower), self.upper, out=out[:6])  # np.clip, without its overhead
+        out[6] = min(max(q7[6], 0.0), GRIPPER_MAX_M) if np.isfinite(q7[6]) else q7[6]
+        return out
 
     def apply_command(self, q7, qd6=None) -> np.ndarray:
         """Send position targets: six joints (rad) and the total gripper opening (m).
@@ -153,10 +156,10 @@ class SimWorld:
             The (7,) command actually applied.
         """
         cmd = self.clamp_command(q7)
-        qd6 = np.zeros(6) if qd6 is None else np.clip(qd6, -self.max_velocity, self.max_velocity)
+        qd6 = np.zeros(6) if qd6 is None else np.minimum(np.maximum(qd6, -self.max_velocity), self.max_velocity)
         c, r = self.client, self.robot
         for k, j in enumerate(self.arm_idx):
-            p.setJointMotorControl2(r, j, p.POSITION_CONTROL, targetPosition=cmd[k], targetVelocity=qd6[k],
+            p.setJointMotorControl2(r, j, p.POSITION_CONTROL, targetPosition=float(cmd[k]), targetVelocity=float(qd6[k]),
                                     force=self.max_force[k], maxVelocity=self.max_velocity[k], physicsClientId=c)
         for j in self.finger_idx:
             p.setJointMotorControl2(r, j, p.POSITION_CONTROL, targetPosition=0.5 * cmd[6],
@@ -190,6 +193,11 @@ class SimWorld:
         """Rate of change of the total opening, m/s."""
         js = p.getJointStates(self.robot, self.finger_idx, physicsClientId=self.client)
         return float(js[0][1] + js[1][1])
+
+    def tcp_position(self) -> np.ndarray:
+        """(3,) tcp position in base_link, m (tcp_pose()[:3] without the orientation)."""
+        ls = p.getLinkState(self.robot, self.tcp_idx, computeForwardKinematics=True, physicsClientId=self.client)
+        return np.array(ls[4])
 
     def tcp_pose(self) -> np.ndarray:
         """(7,) tcp pose in base_link."""

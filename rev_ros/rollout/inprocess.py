@@ -286,7 +286,7 @@ class _Track:
     def physics_step(self):
         if self.point is None and not self.extra:
             return
-        tcp = self.world.tcp_pose()[:3]
+        tcp = self.world.tcp_position()
         if self.point is not None:
             self.min_dist = min(self.min_dist, float(np.linalg.norm(tcp - self.point)))
         for j, p in enumerate(self.extra):
