@@ -308,5 +308,8 @@ def test_9_a_jump_of_the_measured_arm_restarts_from_the_measured_pose(user):
     def near_new_pose():
         xyz = fake.target_positions(t0)
         return len(xyz) > 0 and np.linalg.norm(xyz[-1] - tcp) < 0.03
-    assert fake.spin_until(near_new_pose, 20.0), 'the policy kept its old plan after the arm jumped'
-    assert _values(fake).get('state') == 'running'
+    # no targets at first (the fake ik_node never reports 'resyncing', so the hold lasts its 1 s) ...
+    assert fake.spin_until(lambda: _values(fake).get('state') == 'holding_arm_jumped', 5.0), _values(fake)
+    # ... then the episode restarts from where the arm now is
+    assert fake.spin_until(lambda: _values(fake).get('state') == 'running' and near_new_pose(), 20.0), \
+        'the policy kept its old plan after the arm jumped'

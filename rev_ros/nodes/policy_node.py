@@ -8,7 +8,8 @@ slot k) and a status (rev/policy_status).
 States: waiting_for_inputs -> ready (until rev/reset or a referring point) -> running -> done;
 holding_stale_camera / holding_stale_joint_states / holding_arm_side_gone hold the arm. After
 a hold of the arm side, or when the measured tcp jumps (a sim reset, a restart), the episode
-restarts from the measured pose instead of resuming an old plan.
+restarts from the measured pose instead of resuming an old plan; after a jump no targets go out
+(holding_arm_jumped, up to JUMP_HOLD_S) until ik_node ramps its command to the measured joints.
 
 Planning runs on a worker thread (everything touching the policy runs there), started
 `lookahead` targets before the current segment runs out, or earlier when recent steps were
@@ -79,6 +80,11 @@ READY_HINT = 'call rev/reset or publish a referring point to start'
 TELEPORT_SPEED_RATIO = 1.25
 IK_RESYNCING = 'resyncing'  # ik_node's status while its command ramps to the measured joints
 IK_STATUS_FRESH_S = 1.5  # a 'resyncing' status older than this no longer holds (ik_node repeats it)
+# After the arm jumped (a /sim/reset, a restarted driver) no targets go out for up to this long, or
+# until ik_node reports 'resyncing': ik_node ramps its command to the measured joints only while it
+# holds (a jump under a live target stream may be forged), and sim_bridge_node holds a reset arm
+# until the command comes back near it, so streaming on at once left both waiting for the other.
+JUMP_HOLD_S = 1.0
 PATH_BYTES_PER_POSE = 256  # a serialised PoseStamped is ~80 bytes plus its frame_id
 
 
@@ -188,6 +194,7 @@ class PolicyNode(Node):
         self.pending_t = None         # when that list arrived (monotonic s: the lead of moving points)
         self.last_replan = -float('inf')
         self.restart_reason = ''      # non-empty: restart the episode from the measured pose
+        self.jump_time = None         # when the measured arm last jumped (monotonic s), see JUMP_HOLD_S
         self.ik_seen = False
         self._reset_wanted = False    # a reset request waits for the planner
         self._streaming = False       # a target went out since the episode (re)started
@@ -270,6 +277,7 @@ class PolicyNode(Node):
             jump = float(np.linalg.norm(tcp[:3] - self.tcp_pose[:3]))
             if jump > self.cfg.arm_jump_m and self._teleported(np.asarray(q, dtype=float), stamp):
                 self.restart_reason = f'the arm jumped {jump * 100:.1f} cm (reset or restart)'
+                self.jump_time = time.monotonic()
         self.tcp_pose, self.q6, self.last_joint_time = tcp, np.asarray(q, dtype=float), time.monotonic()
         self.last_joint_stamp = stamp
         if gripper is not None and np.isfinite(gripper):
@@ -425,6 +433,11 @@ class PolicyNode(Node):
         if self.ik_state == IK_RESYNCING and now - self.ik_state_time <= IK_STATUS_FRESH_S:
             return 'holding_arm_resyncing', ('ik_node is ramping its command to the measured joints (a reset or '
                                              'a restart): holding until it is done')
+        if self.jump_time is not None and now - self.jump_time < JUMP_HOLD_S:
+            if self.ik_state != IK_RESYNCING or self.ik_state_time < self.jump_time:
+                return 'holding_arm_jumped', ('the arm jumped (a reset or a restart): no targets until ik_node '
+                                              'ramps its command to the measured joints')
+            self.jump_time = None  # ik_node is resyncing: holding_arm_resyncing takes over
         if self.last_image_time is None or now - self.last_image_time > self.cfg.camera_timeout_s:
             return 'holding_stale_camera', f'no camera image for {self.cfg.camera_timeout_s} s: holding the arm'
         if self.depth_input is not None:
