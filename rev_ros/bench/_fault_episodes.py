@@ -105,6 +105,9 @@ def kill_mid_episode(victim: str, log_dir, checkpoint, point, task: str = 'pick_
         result['episode_started'] = driver.start_episode(point)
         driver.spin_for(run_s)
         result['driver_lag_s'] = driver.catch_up(2.0)
+        # kill while the arm moves: a hold (stale joint states at start-up under load, a grasp's
+        # wait) can leave it still at run_s
+        driver.wait_for(driver.moving, 5.0, list(procs.values()))
         result['moving_at_kill'] = driver.moving()
         t_kill, t_kill_wall = time.monotonic(), time.time()
         n_before = len(driver.rec.commands)
