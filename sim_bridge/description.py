@@ -92,6 +92,6 @@ class DescriptionPublisher:
             self.static_pub.publish(self.tf_message(transforms=[self.camera_transform(stamp)]))
 
     def publish_tf(self, stamp) -> None:
-        """The link transforms on /tf (only with tf2_msgs)."""
-        if self.tf_message is not None:
+        """The link transforms on /tf (only with tf2_msgs, and while /tf has a subscriber)."""
+        if self.tf_message is not None and self.tf_pub.get_subscription_count() > 0:
             self.tf_pub.publish(self.tf_message(transforms=self.link_transforms(stamp)))

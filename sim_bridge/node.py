@@ -18,7 +18,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Pose
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
@@ -26,6 +26,7 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_srvs.srv import Trigger
 
 from rev_msgs_py import qos
+from rev_msgs_py.executors import make_executor
 from rev_msgs_py.params import declare_from_dataclass, watch_parameters
 from rev_msgs_py.camera_info import intrinsics_to_camera_info
 from rev_msgs_py.image import numpy_to_image
@@ -175,25 +176,37 @@ class SimBridgeNode(Node):
 
     # ---- publishers ---------------------------------------------------------------------------
     def _publish_state(self) -> None:
+        """Joint states, end pose and (about 50 Hz) TF; a topic nobody subscribes is skipped
+        (building and serialising 600 messages a second costs a tenth of a core here)."""
+        wanted = [_wanted(p) for p in (self.pub_joints, self.pub_single, self.pub_pose)]
+        self._state_count += 1
+        tf_due = self._state_count % self._tf_every == 0
+        if not any(wanted) and not tf_due:
+            return
         st, stamp = self.world.state(), self._stamp()
         positions = np.append(st.q6, st.gripper_m)
         velocities = np.append(st.qd6, self.world.gripper_velocity())
-        self.pub_joints.publish(build_joint_state(STATE_NAMES, positions, velocities, stamp))
-        self.pub_single.publish(build_joint_state(DRIVER_NAMES, positions, velocities, stamp))
-        pose = Pose()
-        pose.position.x, pose.position.y, pose.position.z = (float(v) for v in st.tcp_pose7[:3])
-        o = pose.orientation
-        o.x, o.y, o.z, o.w = (float(v) for v in st.tcp_pose7[3:])
-        self.pub_pose.publish(pose)
-        self._state_count += 1
-        if self._state_count % self._tf_every == 0:
+        for pub, names, want in ((self.pub_joints, STATE_NAMES, wanted[0]), (self.pub_single, DRIVER_NAMES, wanted[1])):
+            if want:
+                pub.publish(build_joint_state(names, positions, velocities, stamp))
+        if wanted[2]:
+            pose = Pose()
+            pose.position.x, pose.position.y, pose.position.z = (float(v) for v in st.tcp_pose7[:3])
+            o = pose.orientation
+            o.x, o.y, o.z, o.w = (float(v) for v in st.tcp_pose7[3:])
+            self.pub_pose.publish(pose)
+        if tf_due:
             self.description.publish_tf(stamp)
 
     def _publish_camera(self) -> None:
+        """Colour, depth and camera_info; no frame is rendered while nobody subscribes any."""
+        want_depth = self.cfg.publish_depth and _wanted(self.pub_depth)
+        if not (_wanted(self.pub_color) or want_depth or _wanted(self.pub_info)):
+            return
         rgb, depth = self.world.render()
         stamp, frame, cam = self._stamp(), self.cfg.camera_frame, self.world.camera
         self.pub_color.publish(numpy_to_image(rgb, 'rgb8', frame, stamp))
-        if self.cfg.publish_depth:
+        if want_depth:
             self.pub_depth.publish(numpy_to_image(depth, '32FC1', frame, stamp))
         self.pub_info.publish(intrinsics_to_camera_info(cam.k, cam.width, cam.height, frame, stamp))
 
@@ -207,6 +220,11 @@ class SimBridgeNode(Node):
                   'object_position': ' '.join(f'{v:.4f}' for v in self.world.object_position())}
         text = 'task succeeded' if ok else 'task running'
         self.pub_status.publish(make_status(NODE_NAME, 'ok', text, values))
+
+
+def _wanted(publisher) -> bool:
+    """True when some subscription is matched to `publisher`."""
+    return publisher.get_subscription_count() > 0
 
 
 def print_usage(config) -> None:
@@ -249,7 +267,7 @@ def main(args=None) -> int:
 
 def _spin_until(node: Node, stop: threading.Event, poll_s: float = 0.1) -> None:
     """Spin until `stop` is set or the context goes away."""
-    executor = SingleThreadedExecutor(context=node.context)
+    executor = make_executor(node.context)
     executor.add_node(node)
     try:
         while not stop.is_set() and node.context.ok():

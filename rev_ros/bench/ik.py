@@ -114,7 +114,7 @@ def bench_ros(seconds: float, rate_hz: float) -> dict:
     joint state per 20 ms (the arm at home) and records when each joint_ctrl_single arrives.
     """
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from rev_msgs_py.executors import make_executor
     from sensor_msgs.msg import JointState
 
     from rev_msgs_py import qos, topics
@@ -131,7 +131,7 @@ def bench_ros(seconds: float, rate_hz: float) -> dict:
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node('ik_bench_listener', context=context)
-    executor = SingleThreadedExecutor(context=context)
+    executor = make_executor(context)
     executor.add_node(node)
     arrivals, stamps = [], []
 

@@ -197,7 +197,7 @@ def _summary(rows, load) -> dict:
 def run(args) -> int:
     """Run `rev bench referring`; prints the figures and writes them to args.out."""
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from rev_msgs_py.executors import make_executor
     from rev_msgs_py.geometry import make_point_stamped
     from rev_ros.demo.episode import NODES
     from rev_ros.demo.processes import NodeProcesses, ros_env
@@ -211,7 +211,7 @@ def run(args) -> int:
     load = {'before': list(os.getloadavg())}
     rclpy.init()
     probe = _Probe()
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     executor.add_node(probe.node)
     rows = []
     try:

@@ -115,7 +115,7 @@ def write_outputs(args, observer, point, object_position, out: Path) -> dict:
 def run_demo(args) -> int:
     """Run the demo (args: the `rev demo` namespace); returns 0 when it ran to the end (whatever the task outcome), 1 on errors."""
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from rev_msgs_py.executors import make_executor
     from rev_ros.demo.observer import DemoObserver
     from rev_ros.demo.processes import NodeProcesses, ros_env
     out = Path(args.out)
@@ -131,7 +131,7 @@ def run_demo(args) -> int:
     }
     rclpy.init()
     observer = DemoObserver()
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     executor.add_node(observer)
     try:
         with NodeProcesses(out / 'logs', env) as procs:

@@ -34,7 +34,7 @@ def resample(samples, dt: float) -> np.ndarray:
 def run_ros_episode(task_name: str, seed: int, checkpoint, method: str, point, timeout_s: float = 60.0):
     """One episode through the nodes; returns (task_success, tcp_path (T, 3))."""
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from rev_msgs_py.executors import make_executor
 
     from rev_ros.demo.episode import NODES, run_episode
     from rev_ros.demo.observer import DemoObserver
@@ -44,7 +44,7 @@ def run_ros_episode(task_name: str, seed: int, checkpoint, method: str, point, t
     args = argparse.Namespace(task=task_name, seed=seed, point_delay=0.3, timeout=timeout_s)
     rclpy.init()
     observer = DemoObserver()
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     executor.add_node(observer)
     try:
         with tempfile.TemporaryDirectory() as logs, NodeProcesses(logs, ros_env()) as procs:

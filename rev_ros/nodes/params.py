@@ -91,8 +91,9 @@ class _StopRequest:
 
 def _spin_until(node, stop: '_StopRequest', poll_s: float = 0.1) -> None:
     """Spin `node` until a stop is requested or the context goes away (ExternalShutdown)."""
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    executor = SingleThreadedExecutor(context=node.context)
+    from rclpy.executors import ExternalShutdownException
+    from rev_msgs_py.executors import make_executor
+    executor = make_executor(node.context)
     executor.add_node(node)
     try:
         while not stop.event.is_set() and node.context.ok():

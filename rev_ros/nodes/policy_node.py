@@ -40,6 +40,7 @@ from visualization_msgs.msg import MarkerArray
 
 from rev_msgs_py import qos, topics, viz
 from rev_msgs_py.errors import MessageError
+from rev_msgs_py.executors import ThreadWake
 from rev_msgs_py.geometry import point_stamped_to_referring_point, pose7_to_pose_stamped
 from rev_msgs_py.image import to_rgb
 from rev_msgs_py.joint_state import joint_positions
@@ -112,7 +113,7 @@ class PolicyNode(Node):
         self.controller.policy.retarget_m = self.cfg.retarget_m
         self._warm_up(self.controller.policy)
         # a finished plan wakes the executor at once (collected in _on_plan_ready, not at the next tick)
-        self._plan_ready = self.create_guard_condition(self._on_plan_ready)
+        self._plan_ready = ThreadWake(self, self._on_plan_ready)
         self.planner = PlannerThread(self.controller, on_result=self._plan_ready.trigger)
         if hasattr(self.controller.policy, 'on_anchors'):  # the plan is shown once the GDH is done
             self.controller.policy.on_anchors = self._on_early_anchors
