@@ -142,7 +142,7 @@ def _method_parts(method: str, demos, cfg: RevConfig, normalizer):
 
 def train(demos: list[Demonstration], cfg: RevConfig, out_dir, resume: bool = False,
           progress: bool = True, log_every: int | None = None, method: str = 'rev',
-          evaluate=None, eval_every: int = 0) -> dict:
+          evaluate=None, eval_every: int = 0, stop_after: int | None = None) -> dict:
     """Train a ReV model and write its checkpoint.
 
     Args:
@@ -158,6 +158,9 @@ def train(demos: list[Demonstration], cfg: RevConfig, out_dir, resume: bool = Fa
             every `eval_every` steps and at the end; the best one so far is kept in
             `<out_dir>/best/` (selection by success rate, not loss; ties keep the earlier).
         eval_every: steps between evaluations (0 = never).
+        stop_after: end the run once step `stop_after` (< cfg.train.steps) is trained, saved and
+            evaluated, as if it were stopped there; `resume=True` continues it later (the
+            learning-rate schedule still spans cfg.train.steps). None runs to the end.
 
     Returns:
         summary dict: steps, first/last logged losses, samples_per_s, wall_s, out_dir.
@@ -200,12 +203,23 @@ def train(demos: list[Demonstration], cfg: RevConfig, out_dir, resume: bool = Fa
             _save(out, cfg, data, model, ema, optimizer, step + 1)
         if evaluate is not None and eval_every > 0 and (step + 1) % eval_every == 0 and step + 1 < tc.steps:
             evals.append(_evaluate(out, cfg, data, model, ema, evaluate, step + 1, evals, bar))
+        if stop_after is not None and step + 1 == stop_after < tc.steps:
+            if (step + 1) % tc.checkpoint_every:
+                _save(out, cfg, data, model, ema, optimizer, step + 1)
+            bar.close()
+            return _summary(tc, start, step + 1, history, evals, t0, out)
     _save(out, cfg, data, model, ema, optimizer, tc.steps)
     if evaluate is not None and eval_every > 0:
         evals.append(_evaluate(out, cfg, data, model, ema, evaluate, tc.steps, evals, bar))
+    return _summary(tc, start, tc.steps, history, evals, t0, out)
+
+
+def _summary(tc, start: int, end: int, history: list, evals: list, t0: float, out: Path) -> dict:
+    """What `train` returns: steps, trained_steps, first/last logged losses, throughput, evaluations."""
     wall = time.perf_counter() - t0
-    done = tc.steps - start
-    return {'steps': tc.steps, 'trained_steps': done, 'first': history[0] if history else None,
+    done = end - start
+    return {'steps': tc.steps, 'trained_steps': done, 'stopped_at': end if end < tc.steps else None,
+            'first': history[0] if history else None,
             'last': history[-1] if history else None, 'wall_s': wall,
             'samples_per_s': done * tc.batch_size / wall if wall > 0 else 0.0, 'out_dir': str(out),
             'evaluations': evals, 'best': max(evals, key=lambda e: e['success_rate'], default=None)}

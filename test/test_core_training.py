@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+import torch
 
 from rev_core.policy import Observation, RevPolicy
 from rev_core.synthetic import make_demos, tiny_config
@@ -63,3 +64,25 @@ def test_policy_reproduces_arc_and_passes_through_point(trained):
     traj = _rollout(pol, demo, point)
     assert np.min(np.linalg.norm(traj - point, axis=1)) < 0.005
     assert pol.tpp_calls == 1 and pol.k is not None
+
+
+def test_stop_after_then_resume_is_reproducible(tmp_path):
+    """`stop_after` ends a run at a saved step; resuming it gives the same weights every time
+    (the recipe a stopped bundled checkpoint is reproduced with)."""
+    from safetensors.torch import load_file
+    demos = make_demos(3, seed=0)
+    weights = []
+    for run in ('a', 'b'):
+        cfg = tiny_config(n1=4, n2=3, steps=6)
+        first = train(demos, cfg, tmp_path / run, progress=False, stop_after=3)
+        assert first['stopped_at'] == 3 and first['trained_steps'] == 3
+        assert json.loads((tmp_path / run / 'train_state.json').read_text())['step'] == 3
+        second = train(demos, tiny_config(n1=4, n2=3, steps=6), tmp_path / run, resume=True, progress=False)
+        assert second['stopped_at'] is None and second['trained_steps'] == 3
+        weights.append(load_file(str(tmp_path / run / 'ema.safetensors')))
+    assert weights[0].keys() == weights[1].keys()
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
+    one_go = tiny_config(n1=4, n2=3, steps=6)
+    train(demos, one_go, tmp_path / 'c', progress=False)
+    assert not all(torch.equal(weights[0][k], v) for k, v in load_file(str(tmp_path / 'c' / 'ema.safetensors')).items()), \
+        'a resumed run reseeds its batches (seed + step): it is not the uninterrupted run'

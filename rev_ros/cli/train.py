@@ -26,6 +26,8 @@ def add_parser(sub):
     p.add_argument('--config-overrides', default=None, help='smaller YAML deep-merged over --config')
     p.add_argument('--steps', type=int, default=None, help='optimiser steps (overrides the YAML)')
     p.add_argument('--resume', action='store_true', help='continue the run in --out')
+    p.add_argument('--stop-after', type=int, default=None, metavar='STEP',
+                   help='end the run after step STEP is saved (and evaluated); --resume continues it')
     p.add_argument('--seed', type=int, default=None, help='training seed (overrides the YAML)')
     p.add_argument('--threads', type=int, default=None,
                    help='torch threads (overrides train.num_threads; 2 when the run has the machine alone)')
@@ -82,7 +84,9 @@ def write_report(out: Path, info: dict) -> None:
                   f'- seed: {run_info["seed"]}, encoder: {run_info.get("encoder", "rgb")}',
                   f'- demonstrations: {run_info["num_demos"]} '
                   f'from {run_info["bags_dir"]} ({len(run_info["skipped"])} bag(s) skipped)',
-                  f'- steps: {s["steps"]} ({s["trained_steps"]} in this run), batch {run_info["batch_size"]}',
+                  f'- steps: {s["steps"]} ({s["trained_steps"]} in this run'
+                  f'{", stopped at step " + str(s["stopped_at"]) if s.get("stopped_at") else ""}), '
+                  f'batch {run_info["batch_size"]}',
                   f'- loss: first {_loss(s["first"])}, last {_loss(s["last"])}',
                   f'- wall time: {run_info["wall_s"]:.1f} s ({s["samples_per_s"]:.0f} samples/s)',
                   *_eval_lines(s), '']
@@ -157,12 +161,15 @@ def run(args) -> int:
     if not demos:
         print(f'rev train: no usable demonstrations under {args.bags}')
         return 2
+    if args.stop_after is not None and not 0 < args.stop_after < cfg.train.steps:
+        print(f'rev train: --stop-after {args.stop_after} must be between 0 and the {cfg.train.steps} steps')
+        return 2
     print(f'training {args.task} on {len(demos)} demonstration(s) ({cfg.labels} action labels), '
           f'{cfg.train.steps} steps, seed {cfg.train.seed}')
     t0 = time.perf_counter()
     evaluate = held_out_evaluator(args.task, args.eval_episodes, args.method) if args.eval_every > 0 else None
     summary = train(demos, cfg, out, resume=args.resume, progress=True, method=args.method,
-                    evaluate=evaluate, eval_every=args.eval_every)
+                    evaluate=evaluate, eval_every=args.eval_every, stop_after=args.stop_after)
     wall = time.perf_counter() - t0
     write_report(out, {
         'command': _command(), 'method': args.method, 'task': args.task, 'N': task.N, 'N1': task.N1, 'N2': task.N2,
