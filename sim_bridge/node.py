@@ -176,8 +176,8 @@ class SimBridgeNode(Node):
 
     # ---- publishers ---------------------------------------------------------------------------
     def _publish_state(self) -> None:
-        """Joint states, end pose and (about 50 Hz) TF; a topic nobody subscribes is skipped
-        (building and serialising 600 messages a second costs a tenth of a core here)."""
+        """Joint states, end pose and (about 50 Hz) TF, each only while someone subscribes it
+        (three messages at joint_state_hz; often nothing reads joint_states_single or /tf)."""
         wanted = [_wanted(p) for p in (self.pub_joints, self.pub_single, self.pub_pose)]
         self._state_count += 1
         tf_due = self._state_count % self._tf_every == 0
