@@ -26,7 +26,7 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_srvs.srv import Trigger
 
 from rev_msgs_py import qos
-from rev_msgs_py.executors import make_executor
+from rev_msgs_py.executors import executor_kind, make_executor
 from rev_msgs_py.params import declare_from_dataclass, watch_parameters
 from rev_msgs_py.camera_info import intrinsics_to_camera_info
 from rev_msgs_py.image import numpy_to_image
@@ -249,6 +249,11 @@ def main(args=None) -> int:
     if _wants_help(argv):
         print_usage(SimBridgeConfig())
         return 0
+    try:
+        executor_kind()
+    except ValueError as err:
+        print(f'[{NODE_NAME}] start-up failed: {err}', flush=True)
+        return 1
     # SIGINT / SIGTERM only stop the spin loop: rclpy's handlers would shut the context down
     # under a running callback ('Unable to convert call argument' in _take_subscription).
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)

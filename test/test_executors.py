@@ -51,3 +51,15 @@ def test_thread_wake_runs_the_callback_on_the_spinning_thread(monkeypatch, kind)
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.parametrize('module', ['rev_ros.nodes.ik_node', 'sim_bridge.node'])
+def test_a_bad_rev_executor_is_a_one_line_start_up_failure(module):
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, REV_EXECUTOR='threads')
+    proc = subprocess.run([sys.executable, '-m', module], env=env, capture_output=True, text=True, timeout=120)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 1, out
+    assert 'start-up failed' in out and 'REV_EXECUTOR' in out and 'Traceback' not in out

@@ -55,6 +55,8 @@ def run_node(name: str, description: str, config, make_node, args=None, on_exit=
     stop = _StopRequest()
     node = None
     try:
+        from rev_msgs_py.executors import executor_kind
+        executor_kind()  # a bad REV_EXECUTOR is a start-up failure, not a traceback in the spin loop
         node = make_node()
     except Exception as err:  # start-up failures end with a message, not a traceback
         print(f'[{name}] start-up failed: {err}', flush=True)
