@@ -128,3 +128,23 @@ def test_bundled_rgb_checkpoints_still_load_and_step():
         pol.reset(tcp, 0.0)
         seg = pol.step(Observation(rgb, tcp, 0.0))
         assert seg.poses.shape == (pol.n2, 7) and np.all(np.isfinite(seg.poses))
+
+
+def test_bench_policy_times_a_fresh_points_model(tmp_path):
+    """`rev bench policy --config` with encoder.type points (no checkpoint) builds its cloud from
+    the rendered depth frame every step; the synthetic arcs only give it action statistics."""
+    import json
+    import subprocess
+    import sys
+    import yaml
+    from rev_ros.paths import config_path
+    cfg = yaml.safe_load(config_path('models', 'rev.yaml').read_text())
+    cfg['encoder'].update(type='points', num_points=64, point_widths=[16, 32], point_feature=16)
+    (tmp_path / 'points.yaml').write_text(yaml.safe_dump(cfg))
+    out = tmp_path / 'policy.json'
+    proc = subprocess.run([sys.executable, '-m', 'rev_ros.cli.main', 'bench', 'policy', '--config',
+                           str(tmp_path / 'points.yaml'), '--steps', '3', '--train-steps', '0', '--no-eager',
+                           '--out', str(out)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    figures = json.loads(out.read_text())
+    assert figures['latency']['step']['n'] == 3 and figures['latency']['stages_median_ms']['encode_ms'] > 0

@@ -10,6 +10,7 @@ The policy runs its networks as TorchScript traces (`rev_core.traced`, the shipp
 `latency_eager` is the same checkpoint and steps with `trace=False`, measured in the same run.
 Targets: median < 25 ms, p99 < 50 ms. Use --threads 2 to compare two intra-op threads.
 """
+import dataclasses
 import json
 import sys
 import time
@@ -52,7 +53,10 @@ def _fresh(config_path):
     from rev_ros.paths import config_path as shared_config
     path = Path(config_path) if config_path else shared_config('models', 'rev.yaml')
     cfg = RevConfig.from_yaml(path) if Path(path).is_file() else RevConfig()
-    norm = TrainingSet(make_demos(2, image_size=32), cfg).normalizer
+    # the normaliser holds action statistics only: the synthetic arcs have no depth for a
+    # points encoder, so their training set is built as for an rgb one
+    rgb_cfg = dataclasses.replace(cfg, encoder=dataclasses.replace(cfg.encoder, type='rgb'))
+    norm = TrainingSet(make_demos(2, image_size=32), rgb_cfg).normalizer
     torch.manual_seed(0)
     return RevModel(cfg).eval(), cfg, norm
 
