@@ -31,9 +31,10 @@ def executor_kind() -> str:
     return kind
 
 
-def make_executor(context=None):
-    """A new executor of `executor_kind()` on `context` (None: the default context)."""
-    if executor_kind() == 'events':
+def make_executor(context=None, kind=None):
+    """A new executor of `kind` ('events' / 'single'; None: `executor_kind()`) on `context`
+    (None: the default context)."""
+    if (kind or executor_kind()) == 'events':
         from rclpy.experimental import EventsExecutor
         return EventsExecutor(context=context)
     from rclpy.executors import SingleThreadedExecutor

@@ -26,7 +26,7 @@ def print_help(name: str, description: str, config) -> None:
         print(f'  {f.name}: {getattr(config, f.name)!r}')
 
 
-def run_node(name: str, description: str, config, make_node, args=None, on_exit=None) -> int:
+def run_node(name: str, description: str, config, make_node, args=None, on_exit=None, executor=None) -> int:
     """The shared main() of the project's nodes: --help, init, spin, clean shutdown.
 
     SIGINT and SIGTERM only ask the spin loop to stop (rclpy's own handlers are not installed,
@@ -41,6 +41,7 @@ def run_node(name: str, description: str, config, make_node, args=None, on_exit=
         make_node: callable () -> Node, called after rclpy.init.
         args: command-line arguments (default sys.argv).
         on_exit: optional callable(node) run before the node is destroyed (e.g. close a bag).
+        executor: 'single' or 'events' for this node whatever REV_EXECUTOR says (None: as it says).
 
     Returns:
         0 after a normal, Ctrl-C or SIGTERM shutdown, 1 when the node could not be constructed
@@ -66,7 +67,7 @@ def run_node(name: str, description: str, config, make_node, args=None, on_exit=
         _shutdown_quietly(name, None, None)
         return 0
     try:
-        _spin_until(node, stop)
+        _spin_until(node, stop, executor)
     finally:
         _shutdown_quietly(name, node, on_exit)
     return 0
@@ -91,11 +92,11 @@ class _StopRequest:
         self.event.set()
 
 
-def _spin_until(node, stop: '_StopRequest', poll_s: float = 0.1) -> None:
+def _spin_until(node, stop: '_StopRequest', kind=None, poll_s: float = 0.1) -> None:
     """Spin `node` until a stop is requested or the context goes away (ExternalShutdown)."""
     from rclpy.executors import ExternalShutdownException
     from rev_msgs_py.executors import make_executor
-    executor = make_executor(node.context)
+    executor = make_executor(node.context, kind)
     executor.add_node(node)
     try:
         while not stop.event.is_set() and node.context.ok():
