@@ -1,10 +1,12 @@
 """The executor every process of the project spins, and a cross-thread wake-up that works with it.
 
-By default rclpy's EventsExecutor (`rclpy.experimental`, in Jazzy's rclpy since 7.1.4): its
-event queue is C++, so a message costs far less Python than the SingleThreadedExecutor's wait
-set rebuilt on every spin (0.46 ms against 1.19 ms of CPU per 200 Hz JointState on the
-2-core development machine, `rev bench executor`). `REV_EXECUTOR=single` picks the
-SingleThreadedExecutor instead (also the fallback when the EventsExecutor is missing).
+By default rclpy's SingleThreadedExecutor. `REV_EXECUTOR=events` picks rclpy's EventsExecutor
+(`rclpy.experimental`, in Jazzy's rclpy since 7.1.4; the SingleThreadedExecutor where it is
+missing): its event queue is C++, so a message costs far less Python than the wait set the
+SingleThreadedExecutor rebuilds on every spin (0.46 ms against 1.19 ms of CPU per 200 Hz
+JointState on the 2-core development machine, `rev bench executor`). It is not the default
+because it serves a flood of messages before the timers: policy_node fuzzed in the full stack
+(test_fault_fuzz.py, 12 s) streamed 87 and 105 targets with it against 279 and 287 without.
 
 The EventsExecutor does not dispatch guard conditions ("Guard conditions not supported"), so a
 worker thread that must wake the executor uses ThreadWake: a guard condition under the
@@ -19,9 +21,9 @@ WAKE_PERIOD_S = 0.001
 
 
 def executor_kind() -> str:
-    """'events' or 'single', from REV_EXECUTOR (default 'events'; 'single' when the
-    EventsExecutor cannot be imported). An unknown value raises ValueError."""
-    kind = os.environ.get(EXECUTOR_ENV, '').strip().lower() or 'events'
+    """'single' or 'events', from REV_EXECUTOR (default 'single'; 'events' falls back to
+    'single' when the EventsExecutor cannot be imported). An unknown value raises ValueError."""
+    kind = os.environ.get(EXECUTOR_ENV, '').strip().lower() or 'single'
     if kind not in EXECUTOR_KINDS:
         raise ValueError(f'{EXECUTOR_ENV} must be one of {EXECUTOR_KINDS}, got {kind!r}')
     if kind == 'events':

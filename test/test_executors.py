@@ -9,9 +9,9 @@ from rev_msgs_py import executors
 
 def test_kind_from_the_environment(monkeypatch):
     monkeypatch.delenv(executors.EXECUTOR_ENV, raising=False)
-    assert executors.executor_kind() == 'events'  # Jazzy's rclpy >= 7.1.4 has it
-    monkeypatch.setenv(executors.EXECUTOR_ENV, ' Single ')
     assert executors.executor_kind() == 'single'
+    monkeypatch.setenv(executors.EXECUTOR_ENV, ' Events ')
+    assert executors.executor_kind() == 'events'  # Jazzy's rclpy >= 7.1.4 has it
     monkeypatch.setenv(executors.EXECUTOR_ENV, 'multi')
     with pytest.raises(ValueError, match='REV_EXECUTOR'):
         executors.executor_kind()

@@ -218,8 +218,9 @@ class RecorderNode(Node):
 
 def main(args=None):
     """Entry point of `ros2 run rev_ros recorder_node`."""
-    # the SingleThreadedExecutor: with the EventsExecutor one fresh-clone run lost the first two
-    # joint states published after the recorder's subscriptions matched (test_recorder_node.py)
+    # the SingleThreadedExecutor even with REV_EXECUTOR=events: with the EventsExecutor one
+    # fresh-clone run lost the first two joint states published after the recorder's
+    # subscriptions matched (test_recorder_node.py)
     return run_node(NODE_NAME, __doc__, RecorderConfig(), RecorderNode, args, on_exit=lambda n: n.shutdown(),
                     executor='single')
 
