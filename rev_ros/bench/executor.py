@@ -46,14 +46,13 @@ def _publish(rate: float, seconds: float) -> None:
 def _subscribe(kind: str, seconds: float) -> None:
     import rclpy
     from sensor_msgs.msg import JointState
-    os.environ['REV_EXECUTOR'] = kind
     from rev_msgs_py.executors import make_executor
     rclpy.init()
     node = rclpy.create_node('rev_bench_executor_sub')
     count = [0]
     node.create_subscription(JointState, TOPIC, lambda _m: count.__setitem__(0, count[0] + 1), 10)
     node.create_timer(1.0 / 30.0, lambda: None)
-    executor = make_executor()
+    executor = make_executor(kind=kind)
     executor.add_node(node)
 
     def spin(duration):
