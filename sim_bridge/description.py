@@ -91,7 +91,11 @@ class DescriptionPublisher:
         if self.tf_message is not None:
             self.static_pub.publish(self.tf_message(transforms=[self.camera_transform(stamp)]))
 
+    def tf_wanted(self) -> bool:
+        """True when /tf can be published (tf2_msgs) and some subscription reads it."""
+        return self.tf_message is not None and self.tf_pub.get_subscription_count() > 0
+
     def publish_tf(self, stamp) -> None:
         """The link transforms on /tf (only with tf2_msgs, and while /tf has a subscriber)."""
-        if self.tf_message is not None and self.tf_pub.get_subscription_count() > 0:
+        if self.tf_wanted():
             self.tf_pub.publish(self.tf_message(transforms=self.link_transforms(stamp)))

@@ -180,7 +180,7 @@ class SimBridgeNode(Node):
         (three messages at joint_state_hz; often nothing reads joint_states_single or /tf)."""
         wanted = [_wanted(p) for p in (self.pub_joints, self.pub_single, self.pub_pose)]
         self._state_count += 1
-        tf_due = self._state_count % self._tf_every == 0
+        tf_due = self._state_count % self._tf_every == 0 and self.description.tf_wanted()
         if not any(wanted) and not tf_due:
             return
         st, stamp = self.world.state(), self._stamp()

@@ -93,13 +93,13 @@ def scene_settings():
 
 
 def test_ood_points_of_the_held_out_seeds_are_ik_reachable_at_the_stated_distance(scene_settings):
-    """The 100 held-out seeds of every README table (10000-10099)."""
+    """200 held-out seeds (10000-10199: those of every README table and 100 more), issue 9's count."""
     from rev_ros.arm.kinematics import PiperKinematics
     from rev_ros.evaluation.settings import task_orientations
     from sim_bridge.referring_points import OOD_OFFSETS_M, ood_point
     task, world, settings = scene_settings
     kin = PiperKinematics()
-    for seed in range(10000, 10100):
+    for seed in range(10000, 10200):
         world.reset(seed)
         facts = settings.facts(world, seed)
         centre = via_centroid(task, facts.tcp_pose7[:3], facts.object_position)
