@@ -148,3 +148,25 @@ def test_bench_policy_times_a_fresh_points_model(tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     figures = json.loads(out.read_text())
     assert figures['latency']['step']['n'] == 3 and figures['latency']['stages_median_ms']['encode_ms'] > 0
+
+
+def test_bench_policy_times_what_the_points_path_adds(tmp_path):
+    """`rev bench policy --points-overrides` times the policy and a fresh model of its config
+    with the override merged (encoder.type points) in alternating rounds of one process, and
+    reports the paired difference of their step medians (issue 10's +3 ms figure)."""
+    import json
+    import subprocess
+    import sys
+    import yaml
+    (tmp_path / 'points.yaml').write_text(yaml.safe_dump(
+        {'encoder': {'type': 'points', 'num_points': 64, 'point_widths': [16, 32], 'point_feature': 16}}))
+    out = tmp_path / 'policy.json'
+    proc = subprocess.run([sys.executable, '-m', 'rev_ros.cli.main', 'bench', 'policy', '--steps', '4',
+                           '--rounds', '2', '--train-steps', '0', '--no-eager', '--points-overrides',
+                           str(tmp_path / 'points.yaml'), '--out', str(out)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    o = json.loads(out.read_text())['points_overhead']
+    assert o['encoder'] == {'policy': 'rgb', 'points': 'points'} and o['rounds'] == 2 and o['steps_per_round'] == 2
+    assert len(o['added_ms_per_round']) == 2
+    assert o['added_ms'] == pytest.approx(float(np.median(o['added_ms_per_round'])))
+    assert o['points']['stages_median_ms']['encode_ms'] > 0

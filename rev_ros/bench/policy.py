@@ -9,6 +9,13 @@ depth), so a points checkpoint builds its cloud from a real depth image every st
 The policy runs its networks as TorchScript traces (`rev_core.traced`, the shipped default);
 `latency_eager` is the same checkpoint and steps with `trace=False`, measured in the same run.
 Targets: median < 25 ms, p99 < 50 ms. Use --threads 2 to compare two intra-op threads.
+
+`--points-overrides YAML` (e.g. config/models/pick_place_points.yaml) also times what the
+point-cloud path adds: a fresh model of the same config with that override merged (encoder.type
+points; the heads are the same size, their weights do not change the cost) and the policy
+under test run in alternating rounds in this one process, so both see the same machine; the
+figures are the two step medians and the median over rounds of their paired difference (issue 10: at most +3 ms, the points
+step under 25 ms). The points model's heads are untrained: it times the path, not a policy.
 """
 import dataclasses
 import json
@@ -20,6 +27,7 @@ import numpy as np
 import torch
 
 TARGET_MEDIAN_MS, TARGET_P99_MS = 25.0, 50.0
+TARGET_POINTS_ADDED_MS = 3.0
 
 
 def add_arguments(parser) -> None:
@@ -37,6 +45,11 @@ def add_arguments(parser) -> None:
                         help='training steps timed (0 skips)')
     parser.add_argument('--demos', type=int, default=20,
                         help='synthetic demonstrations for the training figure')
+    parser.add_argument('--points-overrides', default=None, metavar='YAML',
+                        help='also time a fresh model with this config override merged (e.g. '
+                             'config/models/pick_place_points.yaml) against the policy, alternating rounds')
+    parser.add_argument('--rounds', type=int, default=10,
+                        help='alternating rounds of --points-overrides (each times --steps / rounds steps)')
 
 
 def _stats(ms) -> dict:
@@ -108,6 +121,50 @@ def bench_latency(policy, steps: int) -> dict:
             'stages_median_ms': {k: float(np.median(v)) for k, v in stages.items()}}
 
 
+def merged_config(cfg, overrides_path):
+    """RevConfig `cfg` with the override YAML deep-merged one level, as `rev train
+    --config-overrides` merges it."""
+    import yaml
+    from rev_core.config import RevConfig
+    data = cfg.to_dict()
+    for key, value in (yaml.safe_load(Path(overrides_path).read_text()) or {}).items():
+        if isinstance(value, dict):
+            data.setdefault(key, {}).update(value)
+        else:
+            data[key] = value
+    return RevConfig.from_dict(data)
+
+
+def bench_points_overhead(policy, overrides_path, steps: int, rounds: int) -> dict:
+    """Step medians of `policy` and of a fresh model of its config with `overrides_path` merged
+    (the point-cloud path), timed in alternating rounds; added_ms = points - policy."""
+    from rev_core.model import RevModel
+    from rev_core.policy import RevPolicy
+    cfg = merged_config(policy.cfg, overrides_path)
+    torch.manual_seed(0)
+    other = RevPolicy(RevModel(cfg).eval(), cfg, policy.norm, ddim_steps=policy.ddim_steps,
+                      num_threads=torch.get_num_threads())
+    per_round = max(1, steps // max(1, rounds))
+    bench_latency(other, min(per_round, 20))  # warm-up: the traced graphs settle over their first runs
+    runs = {'policy': [], 'points': []}
+    for _ in range(max(1, rounds)):
+        for name, pol in (('policy', policy), ('points', other)):
+            runs[name].append(bench_latency(pol, per_round))
+    out = {'overrides': str(overrides_path), 'encoder': {'policy': policy.cfg.encoder.type, 'points': cfg.encoder.type},
+           'rounds': len(runs['policy']), 'steps_per_round': per_round}
+    for name, rs in runs.items():
+        out[name] = {'step_median_ms': float(np.median([r['step']['median_ms'] for r in rs])),
+                     'round_medians_ms': [r['step']['median_ms'] for r in rs],
+                     'stages_median_ms': {k: float(np.median([r['stages_median_ms'][k] for r in rs]))
+                                          for k in rs[0]['stages_median_ms']}}
+    paired = [b['step']['median_ms'] - a['step']['median_ms'] for a, b in zip(runs['policy'], runs['points'])]
+    out['added_ms_per_round'] = paired
+    out['added_ms'] = float(np.median(paired))  # paired rounds: the machine's drift cancels
+    out['meets_targets'] = (out['added_ms'] <= TARGET_POINTS_ADDED_MS
+                            and out['points']['step_median_ms'] < TARGET_MEDIAN_MS)
+    return out
+
+
 def bench_training(cfg, steps: int, demos: int) -> dict:
     """Training samples/s (sampling + forward + backward + AdamW + EMA) on synthetic demos."""
     from rev_core.dataset import TrainingSet
@@ -164,6 +221,8 @@ def run(args) -> int:
         torch.set_num_threads(cfg.train.num_threads)
         figures['training'] = bench_training(cfg, args.train_steps, args.demos)
         figures['training']['threads'] = cfg.train.num_threads
+    if args.points_overrides:
+        figures['points_overhead'] = bench_points_overhead(policy, args.points_overrides, args.steps, args.rounds)
     step = figures['latency']['step']
     figures['meets_targets'] = step['median_ms'] < TARGET_MEDIAN_MS and step['p99_ms'] < TARGET_P99_MS
     out = Path(args.out)
