@@ -3,10 +3,11 @@ target timeout of 0.2 s, then a braking ramp within the limits), every command s
 limits, and once policy_node is restarted, /sim/reset + /rev/reset start an episode that succeeds.
 `rev bench faults` runs the same scenario for every node of the stack.
 
-The rest bound here is 1.0 s, not issue 11's 0.5 s: on the 2-core machine with the whole stack
-running, 16 runs gave 0.15-0.77 s (6 at or above 0.5 s). In the slow ones the policy's stream had already paused
-0.1-0.16 s before the kill (a planning step under load) while the command lagged a fast descent
-by up to 0.26 rad, so the arm finished that lag, then braked (README, kill -9 figures)."""
+The rest bound here is 1.0 s, not issue 11's 0.5 s, so that a test run beside other work on the
+2-core machine does not fail on a slow physics step. Since ik_node watches policy_node's DDS
+liveliness (target_liveliness_s; test_fault_kill.py proves that path with a 1 s stale timeout),
+six runs gave 0.22-0.46 s; before it, 16 runs gave 0.15-0.77 s (6 at or above 0.5 s): the stale
+timeout (0.2 s) plus braking from a fast descent (README, kill -9 figures)."""
 import pytest
 
 pytest.importorskip('rclpy')

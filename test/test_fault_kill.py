@@ -2,7 +2,9 @@
 limits, and the killed part, restarted, takes over without a jump.
 
 sim_bridge_node and ik_node track a circle of targets streamed by the test. The victim is
-ik_node or sim_bridge_node; or a /sim/reset teleports the arm home while ik_node holds (the
+ik_node or sim_bridge_node; or a separate target streamer offering policy_node's DDS liveliness
+lease (ik_node's stale timeout raised to 1 s, so only its liveliness watch can stop the arm
+within 0.5 s); or a /sim/reset teleports the arm home while ik_node holds (the
 command ramps there, no jump). The killed policy_node is test_fault_episode.py (the real node
 mid-episode); `rev bench faults` also runs the stand-in 'target_source' victim here.
 """
@@ -27,6 +29,8 @@ def test_kill_9_mid_motion(tmp_path, victim):
     elif victim != 'sim_bridge_node':
         assert result['rest_s'] is not None and result['rest_s'] <= REST_WITHIN_S, (
             {k: result.get(k) for k in ('rest_s', 'command_rest_s', 'driver_lag_s')})
+    if victim == 'target_process':  # ik_node's stale timeout was 1 s: the liveliness watch stopped it
+        assert 'liveliness' in result['stop_reason'], result['stop_reason']
     if victim == 'ik_node':
         assert result['restart_jump_rad'] < 0.01, 'a restarted ik_node must start where the arm is'
     assert result['recovered'], f'tcp {1000 * result["tracking_error_m"]:.1f} mm off the circle'

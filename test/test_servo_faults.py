@@ -178,3 +178,36 @@ def test_gripper_speed_matches_the_urdf_fingers():
 
 def test_message_errors_are_value_errors():
     assert issubclass(OutOfRangeError, MessageError)
+
+
+def test_a_lost_target_publisher_brakes_at_once_and_a_new_target_resumes(kin):
+    """source_lost (ik_node's DDS liveliness watch) brakes within the limits long before the
+    stale timeout, says why while braking and holding, and the next accepted target clears it."""
+    from rev_ros.arm.servo import STATUS_OK, STATUS_STALE_STOPPING
+    servo, t = _started_servo(kin)
+    servo.cfg = ServoConfig(rate_hz=RATE_HZ, target_timeout_s=5.0)  # the timeout alone would wait 5 s
+    start = kin.fk(robot.HOME_Q).position
+    quat = kin.fk(robot.HOME_Q).quaternion_xyzw
+    qs = []
+    for k in range(120):  # a fast move: 20 cm in 0.6 s, targets every cycle
+        p = start + np.array([0.0, 0.2, 0.0]) * min(1.0, k / 120)
+        assert servo.set_target(p, quat, t).accepted
+        qs.append(servo.update(t).q)
+        t += DT
+    assert np.max(np.abs(servo.generator.qd)) > 0.1
+    servo.source_lost('target publisher gone (test)')
+    statuses = []
+    for _ in range(200):  # 1 s, no target
+        cmd = servo.update(t)
+        qs.append(cmd.q)
+        statuses.append((cmd.status, cmd.status_message))
+        t += DT
+        if servo.generator.at_rest:
+            break
+    assert servo.generator.at_rest and len(statuses) < 100, 'braked within 0.5 s, not after the 5 s timeout'
+    assert statuses[0][0] == STATUS_STALE_STOPPING and 'target publisher gone (test)' in statuses[0][1]
+    assert_within_limits(np.array(qs), kin.lower, kin.upper)
+    held = servo.update(t)
+    assert held.status == STATUS_HOLDING and "target publisher gone" in held.status_message
+    assert servo.set_target(start, quat, t).accepted
+    assert servo.update(t + DT).status == STATUS_OK

@@ -211,6 +211,7 @@ class ArmServo:
         self.q_goal = self.generator.q.copy()
         self.last_stamp = None
         self._goal_stamp = None
+        self._source_lost = None
         self.status, self.message = STATUS_HOLDING, 'no target yet'
         self.last_ik = None
         self._rejected = None  # (status, message, stamp_s) of the latest rejected target
@@ -298,6 +299,7 @@ class ArmServo:
         self.q_goal = np.asarray(q_goal, dtype=float).copy()
         self._goal_stamp = stamp_s
         self.last_stamp = stamp_s
+        self._source_lost = None
 
     def _ik_status(self, result, p):
         dist = float(np.linalg.norm(p - SHOULDER_POSITION))
@@ -326,7 +328,8 @@ class ArmServo:
         if np.ndim(now_s) > 0:  # legacy order update(q_measured, now_s)
             now_s, q_measured = q_measured, now_s
         now_s = float(now_s)
-        stale = self.last_stamp is None or now_s - self.last_stamp > self.cfg.target_timeout_s
+        stale = (self.last_stamp is None or now_s - self.last_stamp > self.cfg.target_timeout_s
+                 or self._source_lost is not None)
         if stale and not self.resyncing and not self.generator.stopping:
             self.generator.stop()
         q, qd, qdd = self.generator.update()
@@ -343,6 +346,8 @@ class ArmServo:
             return self.status, self.message
         age = '' if self.last_stamp is None else f' (last target {now_s - self.last_stamp:.2f} s ago)'
         if not self.generator.at_rest:
+            if self._source_lost is not None:
+                return STATUS_STALE_STOPPING, f'{self._source_lost}{age}, braking'
             return STATUS_STALE_STOPPING, (f'target stream stale: no target for more than '
                                            f'{self.cfg.target_timeout_s} s{age}, braking')
         rejected = self._rejected
@@ -350,6 +355,8 @@ class ArmServo:
             return rejected[0], rejected[1]
         if not self.has_target:
             return STATUS_HOLDING, 'no target yet'
+        if self._source_lost is not None:
+            return STATUS_HOLDING, f'holding position: {self._source_lost}{age}'
         return STATUS_HOLDING, f'holding position: target stream stale{age}'
 
     # ---- measured joints ------------------------------------------------------------------------
@@ -392,6 +399,13 @@ class ArmServo:
         gen = self.generator
         return (not self.resyncing and gen.stopping and gen.at_rest
                 and float(np.max(np.abs(q - gen.q))) > self.cfg.resync_threshold_rad)
+
+    def source_lost(self, reason: str) -> None:
+        """The target stream's publisher is gone (a node learned it from DDS liveliness): brake
+        at the next cycle within the limits instead of waiting out target_timeout_s, and say
+        `reason` while braking; the next accepted target resumes tracking."""
+        if self.last_stamp is not None:
+            self._source_lost = str(reason)
 
     def resync(self, q_measured, reason: str = 'resync') -> None:
         """Ramp the command from its current state to measured joints (6,) rad within the limits;

@@ -31,7 +31,8 @@ from rev_ros.arm import robot
 from rev_ros.arm.motion import load_motion_limits
 
 MODULES = {'ik_node': 'rev_ros.nodes.ik_node', 'sim_bridge_node': 'sim_bridge.node',
-           'recorder_node': 'rev_ros.nodes.recorder_node', 'policy_node': 'rev_ros.nodes.policy_node'}
+           'recorder_node': 'rev_ros.nodes.recorder_node', 'policy_node': 'rev_ros.nodes.policy_node',
+           'target_streamer': 'rev_ros.bench._target_streamer'}
 SIM_PARAMS = ('camera_hz:=2.0', 'camera_width:=32', 'camera_height:=32', 'publish_depth:=false')
 # what a clean process never prints
 PROBLEM_MARKERS = ('Traceback (most recent call last)', 'terminate called', "context is invalid",

@@ -292,7 +292,9 @@ def signal_rounds(rounds: int, log_dir, nodes=SYSTEM, work_s: float = 1.0,
 
 
 # ---- kill -9 ------------------------------------------------------------------------------------
-VICTIMS = ('target_source', 'ik_node', 'sim_bridge_node')
+VICTIMS = ('target_source', 'target_process', 'ik_node', 'sim_bridge_node')
+# target_process: ik_node's stale timeout is raised to this, so only the liveliness watch can stop it in time
+LIVELINESS_PROOF_TIMEOUT_S = 1.0
 DISCONTINUITIES = VICTIMS + ('sim_reset',)  # sim_reset: /sim/reset teleports the arm while ik_node holds
 REST_SPEED_RAD_S = 0.02
 SIM_CLOCK = ('publish_clock:=true',)  # joint states stamped in simulated time: rest is timed by the physics
@@ -338,8 +340,12 @@ def _command_rest_time(commands, stamps, t_kill_wall: float, rate_hz: float = RA
 def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float = 1.5) -> dict:
     """sim_bridge_node + ik_node tracking a circle; SIGKILL `victim` mid-motion, then restart it.
 
-    victim 'target_source' stops the target stream dead (a killed policy_node); 'ik_node' and
-    'sim_bridge_node' are SIGKILLed processes, restarted after `after_s`.
+    victim 'target_source' stops the target stream dead (this process stops publishing: a
+    frozen policy_node, seen only by ik_node's stale-target timeout); 'target_process' SIGKILLs
+    a separate target streamer that offers policy_node's DDS liveliness lease (a killed
+    policy_node), with ik_node's stale timeout raised to LIVELINESS_PROOF_TIMEOUT_S so that only
+    its liveliness watch can stop the arm in time; 'ik_node' and 'sim_bridge_node' are SIGKILLed
+    processes. Killed processes are restarted after `after_s`.
 
     Returns:
         {'rest_s': simulated s from the kill until the arm is at rest (None for the sim itself),
@@ -351,16 +357,22 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
          'exit_codes', 'problems' (of the processes that were not killed)}.
     """
     ns = fresh_namespace(f'kill_{victim}')
+    t0, t0_wall = time.monotonic(), time.time()
+    params = {'sim_bridge_node': SIM_CLOCK, 'target_streamer': (f't0:={t0_wall!r}',),
+              'ik_node': (f'target_timeout_s:={LIVELINESS_PROOF_TIMEOUT_S}',) if victim == 'target_process' else ()}
+
     def start(name):
-        return launch(name, ns, log_dir, SIM_CLOCK if name == 'sim_bridge_node' else ())
+        return launch(name, ns, log_dir, params[name])
     procs = {n: start(n) for n in ('sim_bridge_node', 'ik_node')}
+    if victim == 'target_process':
+        procs['target_streamer'] = start('target_streamer')
     driver = Driver(ns)
     quat = _home_quaternion()
     kin = PiperKinematics()
-    t0 = time.monotonic()
 
     def send(_t):
-        driver.targets.publish(fm._pose(fm.circle_point(time.monotonic() - t0), quat))
+        if victim != 'target_process':  # there the streamer process publishes the circle
+            driver.targets.publish(fm._pose(fm.circle_point(time.monotonic() - t0), quat))
     result = {'victim': victim}
     try:
         ok = driver.wait_for(lambda: len(driver.rec.commands) > 20 and len(driver.rec.states) > 20,
@@ -373,8 +385,8 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
         # the kill's place in the record: what the nodes published until now must be taken first
         result['driver_lag_s'] = driver.catch_up(2.0, every=None if victim == 'sim_reset' else send)
         t_kill, t_kill_wall = time.monotonic(), time.time()
-        if victim in procs:
-            procs[victim].kill()
+        if victim in procs or victim == 'target_process':
+            procs['target_streamer' if victim == 'target_process' else victim].kill()
             driver.spin_for(after_s, every=send)
         elif victim == 'sim_reset':
             result['reset_reply'] = driver.call_trigger(f'{driver.ns}/{topics.SIM_RESET}')
@@ -386,8 +398,13 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
         result['rest_s'] = (None if victim in ('sim_bridge_node', 'sim_reset')
                             else _rest_time(driver.rec.states, driver.rec.state_stamps, t_kill))
         result['command_rest_s'] = _command_rest_time(driver.rec.commands, driver.rec.command_stamps, t_kill_wall)
+        after = [(code, m) for t, code, m in driver.rec.statuses if t > t_kill]
+        result['statuses_after_kill'] = list(dict.fromkeys(after))[:6]
+        result['stop_reason'] = next((m for code, m in after if code in ('stale_target_stopping', 'holding')), '')
         t_restart = time.monotonic()
-        if victim in procs:
+        if victim == 'target_process':
+            procs['target_streamer'] = start('target_streamer')
+        elif victim in procs:
             procs[victim] = start(victim)
         driver.wait_for(lambda: any(t > t_restart for t, _c in driver.rec.commands)
                         and any(t > t_restart for t, *_ in driver.rec.states), STARTUP_S,

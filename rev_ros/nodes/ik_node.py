@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -38,7 +39,7 @@ LIVE = ('target_timeout_s', 'workspace_min', 'workspace_max', 'reach_radius_m', 
         'tracking_warn_m')
 RANGES = {'rate_hz': (10.0, 1000.0), 'status_rate_hz': (0.1, 100.0), 'target_timeout_s': (0.01, 10.0),
           'reach_radius_m': (0.05, 2.0), 'resync_threshold_rad': (0.001, 3.2), 'spin_margin_s': (0.0, 0.01),
-          'tracking_warn_m': (0.001, 1.0)}
+          'tracking_warn_m': (0.001, 1.0), 'target_liveliness_s': (0.0, 10.0)}
 
 
 @dataclass
@@ -68,6 +69,12 @@ class IkNodeConfig:
         spin_margin_s: busy-wait margin before each deadline, s.
         tracking_warn_m: the status warns while the measured tcp is farther than this from the
             last accepted target (the arm cannot follow the commanded path), m.
+        target_liveliness_s: a second subscription of target_topic requests this DDS liveliness
+            lease (AUTOMATIC): a target publisher that offers one as short (policy_node offers
+            0.1 s) and dies (kill -9, a crash) is seen gone within it, and the servo brakes at
+            once instead of after target_timeout_s. Publishers that offer no lease (`ros2 topic
+            pub`, most tools) are unaffected: the main subscription takes their targets and the
+            stale timeout alone stops them. 0 turns the watch off.
     """
 
     target_topic: str = topics.TARGET_POSE
@@ -87,6 +94,7 @@ class IkNodeConfig:
     precise_timing: bool = True
     spin_margin_s: float = 0.0005
     tracking_warn_m: float = 0.05
+    target_liveliness_s: float = 0.15
 
     def servo_config(self) -> ServoConfig:
         """The ServoConfig these parameters describe."""
@@ -120,6 +128,7 @@ class IkNode(Node):
         self.create_subscription(JointState, self.cfg.joint_states_topic, self.on_joint_state,
                                  qos.STATE)
         self.lock = threading.Lock()
+        self._watch_target_liveliness()
         if self.cfg.precise_timing:
             self.loop = CommandLoop(self._locked_cycle, 1.0 / self.cfg.rate_hz, self.cfg.spin_margin_s,
                                     alive=self.context.ok)
@@ -187,6 +196,26 @@ class IkNode(Node):
         elif verdict.jumped:
             # an ordinary /sim/reset or a restarted driver: expected, so INFO (the status says it too)
             self.get_logger().info(f'measured {verdict.reason}; the command ramps, it does not jump')
+
+    def _watch_target_liveliness(self) -> None:
+        """A subscription of target_topic that only watches its publishers' DDS liveliness
+        (see target_liveliness_s); publishers offering no lease are incompatible with it, on
+        purpose, and that is not reported."""
+        if self.cfg.target_liveliness_s <= 0:
+            return
+        events = SubscriptionEventCallbacks(liveliness=self._on_target_liveliness,
+                                            incompatible_qos=lambda _event: None)
+        self.create_subscription(PoseStamped, self.cfg.target_topic, lambda _msg: None,
+                                 qos.with_liveliness(qos.COMMANDS, self.cfg.target_liveliness_s),
+                                 event_callbacks=events, raw=True)
+
+    def _on_target_liveliness(self, event) -> None:
+        """Every target publisher that offered a lease is gone: brake now."""
+        if event.alive_count > 0 or event.alive_count_change >= 0:
+            return
+        with self.lock:
+            self.servo.source_lost('target publisher gone (DDS liveliness lost)')
+        self._warn('target publisher gone (its DDS liveliness lease ran out): braking')
 
     def on_target(self, msg: PoseStamped) -> None:
         """Hand a tcp target to the servo (it validates); warn on rejection."""

@@ -56,6 +56,10 @@ class PolicyNodeConfig:
             be when the arm reaches its anchor, from its velocity over the last 0.5 s
             (rev_ros.rollout.policy_controller).
         point_lead_s: lead beyond the planned time to the anchor (the servo's lag), s.
+        target_liveliness_s: DDS liveliness lease (AUTOMATIC) the target and gripper publishers
+            offer, s: ik_node watches it (its target_liveliness_s, 0.15 s) and brakes as soon as
+            this node is gone (kill -9, a crash) instead of after its stale-target timeout; the
+            middleware asserts it on its own thread, so a busy executor does not lose it. 0 = none.
         base_frame: frame of every Cartesian quantity.
         frame_aliases: frames declared equal to base_frame (e.g. [map, world] for RViz).
         extra_frames: frames accepted for referring points besides base_frame.
@@ -94,6 +98,7 @@ class PolicyNodeConfig:
     referring_max_stretch: float = 16.0
     lead_moving_points: bool = True
     point_lead_s: float = 0.1
+    target_liveliness_s: float = 0.1
     base_frame: str = robot.BASE_FRAME
     frame_aliases: list = field(default_factory=list)
     extra_frames: list = field(default_factory=lambda: ['world'])
@@ -126,7 +131,7 @@ RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1
           'lookahead': (0, 100), 'camera_timeout_s': (0.01, 60.0), 'step_budget_ms': (1.0, 10000.0),
           'joint_state_timeout_s': (0.01, 60.0), 'arm_jump_m': (0.001, 10.0), 'retarget_m': (0.0, 1.0),
           'min_replan_interval_s': (0.0, 10.0), 'referring_max_speed_mps': (0.01, 2.0),
-          'referring_dwell': (0, 100), 'referring_max_stretch': (1.0, 1000.0), 'point_lead_s': (0.0, 5.0), 'max_reach_m': (0.05, 2.0), 'camera_width': (0, 100000),
+          'referring_dwell': (0, 100), 'referring_max_stretch': (1.0, 1000.0), 'point_lead_s': (0.0, 5.0), 'target_liveliness_s': (0.0, 10.0), 'max_reach_m': (0.05, 2.0), 'camera_width': (0, 100000),
           'camera_height': (0, 100000), 'max_path_points': (1, 1000)}
 INTERPOLATOR_NAMES = ('ldh', 'linear', 'cubic', 'min_snap')
 

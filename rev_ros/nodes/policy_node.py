@@ -221,8 +221,9 @@ class PolicyNode(Node):
                 and self.controller.policy.cfg.encoder.type == 'points':
             from rev_ros.nodes.depth_input import DepthInput
             self.depth_input = DepthInput(self, lambda: self.frames, lambda: self.cfg.camera_timeout_s)
-        self.target_pub = self.create_publisher(PoseStamped, cfg.target_pose_topic, qos.COMMANDS)
-        self.gripper_pub = self.create_publisher(Float64, cfg.gripper_topic, qos.COMMANDS)
+        commands = qos.with_liveliness(qos.COMMANDS, cfg.target_liveliness_s)  # ik_node watches it
+        self.target_pub = self.create_publisher(PoseStamped, cfg.target_pose_topic, commands)
+        self.gripper_pub = self.create_publisher(Float64, cfg.gripper_topic, commands)
         self.anchors_pub = self.create_publisher(Path, cfg.anchors_topic, qos.LATCHED)
         self.markers_pub = self.create_publisher(MarkerArray, cfg.markers_topic, qos.LATCHED)
         self.status_pub = self.create_publisher(DiagnosticStatus, cfg.status_topic, qos.LATCHED)
