@@ -12,6 +12,8 @@ CLICKED_POINT = 'clicked_point'  # RViz "Publish Point" tool
 # Policy outputs.
 TARGET_POSE = 'rev/target_pose'  # geometry_msgs/PoseStamped, tcp in base_link, control rate
 GRIPPER_CMD = 'rev/gripper_cmd'  # std_msgs/Float64, total gripper opening in m (0 .. 0.08)
+# std_msgs/Empty, never published: its publisher's DDS liveliness lease says the target streamer lives
+TARGET_STREAM_ALIVE = 'rev/target_stream_alive'
 ANCHORS = 'rev/anchors'  # nav_msgs/Path, the predicted anchor poses
 MARKERS = 'rev/markers'  # visualization_msgs/MarkerArray for RViz
 POLICY_STATUS = 'rev/policy_status'  # diagnostic_msgs/DiagnosticStatus

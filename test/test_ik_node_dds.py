@@ -269,6 +269,10 @@ def test_square_tracking_in_simulation(sim_system):
         observer.targets.publish(pose_to_pose_stamped(square_point(t), quat))
 
     observer.spin_for(3.0, every=lambda t: send(0.0))  # approach the first corner from the start pose
+    deadline = time.monotonic() + STARTUP_TIMEOUT_S  # a slow start (a loaded machine): until it is there
+    while (np.linalg.norm(kin.fk(observer.states[-1][1]).position - square_point(0.0)) > 0.002
+           and time.monotonic() < deadline):
+        observer.spin_for(0.2, every=lambda t: send(0.0))
     lap_start = time.monotonic()
     observer.spin_for(SQUARE_PERIOD_S, every=send)
     stop_time = time.monotonic()

@@ -19,4 +19,5 @@ ik_node:
     precise_timing: true                  # command cycle on its own deadline-driven thread
     spin_margin_s: 0.0005                 # busy-wait before each deadline, s
     tracking_warn_m: 0.05                # status warns while the tcp is farther than this from the target, m
-    target_liveliness_s: 0.15            # s; a target publisher offering a lease this short is seen gone within it (kill -9): brake at once; 0 = off
+    liveliness_topic: rev/target_stream_alive  # std_msgs/Empty, never published: its publishers' DDS liveliness is watched
+    target_liveliness_s: 0.15            # s; every watched target streamer gone this long (kill -9): brake at once; 0 = off

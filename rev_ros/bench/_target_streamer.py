@@ -1,8 +1,8 @@
 """A stand-in for policy_node's target stream, in its own process (the fault scenarios kill it).
 
 Streams the fault rig's 5 cm circle of tcp targets on `rev/target_pose` (relative to its
-namespace) at 30 Hz, with the QoS policy_node publishes with: COMMANDS plus an AUTOMATIC DDS
-liveliness lease of `lease_s` (policy_node's target_liveliness_s). The circle's phase is
+namespace) at 30 Hz and, like policy_node, holds a publisher on `rev/target_stream_alive` that
+offers an AUTOMATIC DDS liveliness lease of `lease_s` (policy_node's target_liveliness_s). The circle's phase is
 time.time() - `t0` (parameters), so a restarted streamer continues the same circle.
 
     python -m rev_ros.bench._target_streamer --ros-args -r __ns:=/ns -p t0:=<time.time()> -p lease_s:=0.1
@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
+from std_msgs.msg import Empty
 
 from rev_msgs_py import qos, topics
 from rev_ros.arm import robot
@@ -41,7 +42,8 @@ class TargetStreamer(Node):
         self.t0 = float(self.declare_parameter('t0', time.time()).value)
         lease = float(self.declare_parameter('lease_s', StreamerConfig.lease_s).value)
         self.quat = PiperKinematics().fk(robot.HOME_Q).quaternion_xyzw
-        self.pub = self.create_publisher(PoseStamped, topics.TARGET_POSE, qos.with_liveliness(qos.COMMANDS, lease))
+        self.pub = self.create_publisher(PoseStamped, topics.TARGET_POSE, qos.COMMANDS)
+        self.alive = self.create_publisher(Empty, topics.TARGET_STREAM_ALIVE, qos.with_liveliness(qos.COMMANDS, lease))
         self.create_timer(1.0 / RATE_HZ, self._tick)
 
     def _tick(self) -> None:

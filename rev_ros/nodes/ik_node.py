@@ -16,7 +16,7 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Empty, Float64
 
 from rev_msgs_py import qos, topics
 from rev_msgs_py.errors import MessageError
@@ -69,12 +69,13 @@ class IkNodeConfig:
         spin_margin_s: busy-wait margin before each deadline, s.
         tracking_warn_m: the status warns while the measured tcp is farther than this from the
             last accepted target (the arm cannot follow the commanded path), m.
-        target_liveliness_s: a second subscription of target_topic requests this DDS liveliness
-            lease (AUTOMATIC): a target publisher that offers one as short (policy_node offers
-            0.1 s) and dies (kill -9, a crash) is seen gone within it, and the servo brakes at
-            once instead of after target_timeout_s. Publishers that offer no lease (`ros2 topic
-            pub`, most tools) are unaffected: the main subscription takes their targets and the
-            stale timeout alone stops them. 0 turns the watch off.
+        liveliness_topic: std_msgs/Empty topic whose publishers' DDS liveliness is watched: a
+            target streamer (policy_node) publishes nothing on it but offers a liveliness lease.
+        target_liveliness_s: the lease the watch requests (AUTOMATIC liveliness): when every
+            publisher of liveliness_topic is gone (kill -9, a crash) for this long, the servo
+            brakes at once instead of after target_timeout_s. Target publishers that do not
+            take part (`ros2 topic pub`, other tools) are unaffected: the stale timeout alone
+            stops them. 0 turns the watch off.
     """
 
     target_topic: str = topics.TARGET_POSE
@@ -94,6 +95,7 @@ class IkNodeConfig:
     precise_timing: bool = True
     spin_margin_s: float = 0.0005
     tracking_warn_m: float = 0.05
+    liveliness_topic: str = topics.TARGET_STREAM_ALIVE
     target_liveliness_s: float = 0.15
 
     def servo_config(self) -> ServoConfig:
@@ -198,24 +200,25 @@ class IkNode(Node):
             self.get_logger().info(f'measured {verdict.reason}; the command ramps, it does not jump')
 
     def _watch_target_liveliness(self) -> None:
-        """A subscription of target_topic that only watches its publishers' DDS liveliness
-        (see target_liveliness_s); publishers offering no lease are incompatible with it, on
-        purpose, and that is not reported."""
+        """Watch the DDS liveliness of liveliness_topic's publishers (see target_liveliness_s).
+        A publisher offering a longer lease, or none, is not matched by it, and that is not
+        reported."""
         if self.cfg.target_liveliness_s <= 0:
             return
         events = SubscriptionEventCallbacks(liveliness=self._on_target_liveliness,
                                             incompatible_qos=lambda _event: None)
-        self.create_subscription(PoseStamped, self.cfg.target_topic, lambda _msg: None,
+        self.create_subscription(Empty, self.cfg.liveliness_topic, lambda _msg: None,
                                  qos.with_liveliness(qos.COMMANDS, self.cfg.target_liveliness_s),
-                                 event_callbacks=events, raw=True)
+                                 event_callbacks=events)
 
     def _on_target_liveliness(self, event) -> None:
-        """Every target publisher that offered a lease is gone: brake now."""
+        """Every target streamer watched on liveliness_topic is gone: brake now."""
         if event.alive_count > 0 or event.alive_count_change >= 0:
             return
         with self.lock:
-            self.servo.source_lost('target publisher gone (DDS liveliness lost)')
-        self._warn('target publisher gone (its DDS liveliness lease ran out): braking')
+            self.servo.source_lost('target streamer gone (DDS liveliness lost)')
+        self._warn('target streamer gone (its DDS liveliness lease on '
+                   f'{self.cfg.liveliness_topic} ran out): braking')
 
     def on_target(self, msg: PoseStamped) -> None:
         """Hand a tcp target to the servo (it validates); warn on rejection."""

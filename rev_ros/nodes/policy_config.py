@@ -56,10 +56,12 @@ class PolicyNodeConfig:
             be when the arm reaches its anchor, from its velocity over the last 0.5 s
             (rev_ros.rollout.policy_controller).
         point_lead_s: lead beyond the planned time to the anchor (the servo's lag), s.
-        target_liveliness_s: DDS liveliness lease (AUTOMATIC) the target and gripper publishers
-            offer, s: ik_node watches it (its target_liveliness_s, 0.15 s) and brakes as soon as
-            this node is gone (kill -9, a crash) instead of after its stale-target timeout; the
-            middleware asserts it on its own thread, so a busy executor does not lose it. 0 = none.
+        target_liveliness_s: DDS liveliness lease (AUTOMATIC) offered by a publisher on
+            liveliness_topic that never publishes, s: ik_node watches it (its
+            target_liveliness_s, 0.15 s) and brakes as soon as this node is gone (kill -9, a
+            crash) instead of after its stale-target timeout; the middleware asserts it on its
+            own thread, so a busy executor does not lose it. 0 = no such publisher.
+        liveliness_topic: that topic (std_msgs/Empty).
         base_frame: frame of every Cartesian quantity.
         frame_aliases: frames declared equal to base_frame (e.g. [map, world] for RViz).
         extra_frames: frames accepted for referring points besides base_frame.
@@ -99,6 +101,7 @@ class PolicyNodeConfig:
     lead_moving_points: bool = True
     point_lead_s: float = 0.1
     target_liveliness_s: float = 0.1
+    liveliness_topic: str = topics.TARGET_STREAM_ALIVE
     base_frame: str = robot.BASE_FRAME
     frame_aliases: list = field(default_factory=list)
     extra_frames: list = field(default_factory=lambda: ['world'])

@@ -34,7 +34,7 @@ from geometry_msgs.msg import PointStamped, PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from sensor_msgs.msg import Image, JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Empty, Float64
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
@@ -221,9 +221,11 @@ class PolicyNode(Node):
                 and self.controller.policy.cfg.encoder.type == 'points':
             from rev_ros.nodes.depth_input import DepthInput
             self.depth_input = DepthInput(self, lambda: self.frames, lambda: self.cfg.camera_timeout_s)
-        commands = qos.with_liveliness(qos.COMMANDS, cfg.target_liveliness_s)  # ik_node watches it
-        self.target_pub = self.create_publisher(PoseStamped, cfg.target_pose_topic, commands)
-        self.gripper_pub = self.create_publisher(Float64, cfg.gripper_topic, commands)
+        self.target_pub = self.create_publisher(PoseStamped, cfg.target_pose_topic, qos.COMMANDS)
+        self.gripper_pub = self.create_publisher(Float64, cfg.gripper_topic, qos.COMMANDS)
+        if cfg.target_liveliness_s > 0:  # never publishes: ik_node watches its liveliness lease
+            self.alive_pub = self.create_publisher(
+                Empty, cfg.liveliness_topic, qos.with_liveliness(qos.COMMANDS, cfg.target_liveliness_s))
         self.anchors_pub = self.create_publisher(Path, cfg.anchors_topic, qos.LATCHED)
         self.markers_pub = self.create_publisher(MarkerArray, cfg.markers_topic, qos.LATCHED)
         self.status_pub = self.create_publisher(DiagnosticStatus, cfg.status_topic, qos.LATCHED)
