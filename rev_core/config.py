@@ -397,10 +397,19 @@ class RevConfig:
     def from_yaml(cls, path: str | Path, overrides: str | Path | None = None) -> 'RevConfig':
         """Load a YAML file, optionally deep-merged with a smaller override YAML."""
         data = yaml.safe_load(Path(path).read_text()) or {}
-        if overrides is not None:
-            for key, value in (yaml.safe_load(Path(overrides).read_text()) or {}).items():
-                if isinstance(value, dict):
-                    data.setdefault(key, {}).update(value)
-                else:
-                    data[key] = value
-        return cls.from_dict(data)
+        return cls.from_dict(merge_overrides(data, overrides) if overrides is not None else data)
+
+    def with_overrides(self, overrides: str | Path) -> 'RevConfig':
+        """This config with an override YAML merged as from_yaml merges it."""
+        return type(self).from_dict(merge_overrides(self.to_dict(), overrides))
+
+
+def merge_overrides(data: dict, overrides: str | Path) -> dict:
+    """`data` (a config as a dict) with the override YAML merged in place: a section of the
+    override updates the same section key by key, any other value replaces."""
+    for key, value in (yaml.safe_load(Path(overrides).read_text()) or {}).items():
+        if isinstance(value, dict):
+            data.setdefault(key, {}).update(value)
+        else:
+            data[key] = value
+    return data

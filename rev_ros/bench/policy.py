@@ -121,26 +121,12 @@ def bench_latency(policy, steps: int) -> dict:
             'stages_median_ms': {k: float(np.median(v)) for k, v in stages.items()}}
 
 
-def merged_config(cfg, overrides_path):
-    """RevConfig `cfg` with the override YAML deep-merged one level, as `rev train
-    --config-overrides` merges it."""
-    import yaml
-    from rev_core.config import RevConfig
-    data = cfg.to_dict()
-    for key, value in (yaml.safe_load(Path(overrides_path).read_text()) or {}).items():
-        if isinstance(value, dict):
-            data.setdefault(key, {}).update(value)
-        else:
-            data[key] = value
-    return RevConfig.from_dict(data)
-
-
 def bench_points_overhead(policy, overrides_path, steps: int, rounds: int) -> dict:
     """Step medians of `policy` and of a fresh model of its config with `overrides_path` merged
     (the point-cloud path), timed in alternating rounds; added_ms = points - policy."""
     from rev_core.model import RevModel
     from rev_core.policy import RevPolicy
-    cfg = merged_config(policy.cfg, overrides_path)
+    cfg = policy.cfg.with_overrides(overrides_path)
     torch.manual_seed(0)
     other = RevPolicy(RevModel(cfg).eval(), cfg, policy.norm, ddim_steps=policy.ddim_steps,
                       num_threads=torch.get_num_threads())
