@@ -123,6 +123,12 @@ def rig(tmp_path):
         proc = start_recorder(tmp_path, ns, auto_start, storage)
         procs.append(proc)
         pub.wait_matched(proc)
+        # the publisher side matches first; give the recorder's readers time to match the writers
+        # too (a fresh-clone run lost the first 4 samples published right after this point)
+        pub.executor.spin_once(timeout_sec=0.0)
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            pub.executor.spin_once(timeout_sec=0.05)
         return proc
     try:
         yield tmp_path, pub, launch
