@@ -220,7 +220,8 @@ def main(args=None):
     """Entry point of `ros2 run rev_ros recorder_node`."""
     # the SingleThreadedExecutor even with REV_EXECUTOR=events: with the EventsExecutor one
     # fresh-clone run lost the first two joint states published after the recorder's
-    # subscriptions matched (test_recorder_node.py)
+    # subscriptions matched (test_recorder_node.py); a later run lost four the same way with the
+    # SingleThreadedExecutor, so the cause was more likely the test's race than the executor
     return run_node(NODE_NAME, __doc__, RecorderConfig(), RecorderNode, args, on_exit=lambda n: n.shutdown(),
                     executor='single')
 
