@@ -8,6 +8,7 @@ policy_node:
     gripper_guard: []         # [] = the checkpoint's (slots kept free before / from a planned gripper change); [0, 0] = the paper's TPP
     interpolator: ldh         # ldh | linear | cubic | min_snap
     method: rev               # rev | none | guided | dp_concat (rev_core.methods.load_method; start-up only)
+    planner: process          # process: the policy plans in a child process (no shared interpreter lock with the 30 Hz stream) | thread
     control_rate_hz: 30.0
     lookahead: 3               # targets left (100 ms) when the next segment is planned
     adaptive_lookahead: true   # plan earlier when recent planning steps were slower than that

@@ -25,6 +25,10 @@ class PolicyNodeConfig:
         interpolator: 'ldh' (the local diffusion head) or a baseline: linear, cubic, min_snap.
         method: 'rev' or a baseline of rev_core.methods.load_method (none, guided, dp_concat; the
             checkpoint must be of the matching kind); read at start-up.
+        planner: 'process' (the policy plans in a child process, so planning never holds up
+            this node's callbacks and its 30 Hz target stream; rev_ros.rollout.planner_process)
+            or 'thread' (on a worker thread of this process; they share Python's interpreter
+            lock); read at start-up.
         control_rate_hz: rate of the streamed fine targets (the paper streams at 30 Hz).
         lookahead: plan the next segment when this many targets remain queued (may exceed one
             segment: a deeper queue rides out slow planning steps on a loaded machine).
@@ -81,6 +85,7 @@ class PolicyNodeConfig:
     gripper_guard: list = field(default_factory=list)
     interpolator: str = 'ldh'
     method: str = 'rev'
+    planner: str = 'process'
     control_rate_hz: float = 30.0
     lookahead: int = 3
     adaptive_lookahead: bool = True
@@ -137,6 +142,7 @@ RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1
           'referring_dwell': (0, 100), 'referring_max_stretch': (1.0, 1000.0), 'point_lead_s': (0.0, 5.0), 'target_liveliness_s': (0.0, 10.0), 'max_reach_m': (0.05, 2.0), 'camera_width': (0, 100000),
           'camera_height': (0, 100000), 'max_path_points': (1, 1000)}
 INTERPOLATOR_NAMES = ('ldh', 'linear', 'cubic', 'min_snap')
+PLANNER_KINDS = ('process', 'thread')
 
 
 def gripper_guard_of(cfg: 'PolicyNodeConfig'):
@@ -165,6 +171,8 @@ def check_config(cfg: 'PolicyNodeConfig') -> str:
     from rev_core.methods import METHOD_NAMES
     if cfg.method not in METHOD_NAMES:
         return f'method must be one of {list(METHOD_NAMES)}, got {cfg.method!r}'
+    if cfg.planner not in PLANNER_KINDS:
+        return f'planner must be one of {list(PLANNER_KINDS)}, got {cfg.planner!r}'
     if cfg.ddim_steps < 0 or cfg.tpp_every < 0:
         return 'ddim_steps and tpp_every must be >= 0'
     guard = list(cfg.gripper_guard)

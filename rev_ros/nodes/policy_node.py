@@ -26,7 +26,6 @@ for the next rev/reset.
 """
 import time
 from collections import deque
-from dataclasses import dataclass
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -52,25 +51,12 @@ from rev_ros.nodes.params import run_node
 from rev_ros.nodes.policy_config import (RANGES, PolicyNodeConfig, check_config, check_workspace, default_checkpoint,
                                          gripper_guard_of, known_frames, read_only_names, unknown_frame_hint)
 from rev_ros.nodes.status_board import StatusBoard
+from rev_ros.rollout.observation import LiveObservation
 from rev_ros.rollout.planner_thread import PlannerThread
 from rev_ros.rollout.target_stream import TargetStream
 
 NAME = 'policy_node'
 REJECTED_MARKER_ID = 900
-
-
-@dataclass
-class LiveObservation:
-    """What the controller sees: latest camera frame and robot state (tcp pose may be the
-    pose the arm will be at when a new plan is spliced in)."""
-
-    rgb: np.ndarray
-    tcp_pose: np.ndarray
-    gripper_m: float
-    q6: np.ndarray | None = None
-    depth: np.ndarray | None = None  # (H, W) m, for encoder.type: points (nodes/depth_input.py)
-    camera: object | None = None     # its CameraModel (intrinsics + base_T_camera)
-    time_s: float | None = None      # when the chunk planned from it starts streaming (monotonic s)
 
 
 READY_HINT = 'call rev/reset or publish a referring point to start'
@@ -90,7 +76,8 @@ PATH_BYTES_PER_POSE = 256  # a serialised PoseStamped is ~80 bytes plus its fram
 
 
 class PolicyNode(Node):
-    """Thin adapter: topics <-> PolicyController (rev_core.RevPolicy) through a PlannerThread."""
+    """Thin adapter: topics <-> PolicyController (rev_core.RevPolicy) through a PlannerProcess
+    (or a PlannerThread)."""
 
     def __init__(self, policy=None):
         super().__init__(NAME)
@@ -101,7 +88,6 @@ class PolicyNode(Node):
             raise ValueError(f'bad parameters: {reason}')
         self.frames = known_frames(self.cfg)
         from rev_ros.arm.kinematics import PiperKinematics
-        from rev_ros.rollout.policy_controller import PolicyController
         from rev_ros.arm.joint_gate import JointStateGate
         self.kin = PiperKinematics()
         # the same plausibility gate as ik_node: a forged or impossible state never becomes the
@@ -109,14 +95,15 @@ class PolicyNode(Node):
         self.joint_gate = JointStateGate(self.kin.lower, self.kin.upper, robot.ARM_MAX_VELOCITY)
         from rev_ros.arm.motion import load_motion_limits
         self.max_joint_speed = np.asarray(load_motion_limits().max_velocity, dtype=float)
-        self.controller = PolicyController(policy or self._load_policy(), self._controller_config(self.cfg))
-        self.controller.policy.retarget_m = self.cfg.retarget_m
-        self._warm_up(self.controller.policy)
         # a finished plan wakes the executor at once (collected in _on_plan_ready, not at the next tick)
         self._plan_ready = ThreadWake(self, self._on_plan_ready)
-        self.planner = PlannerThread(self.controller, on_result=self._plan_ready.trigger)
-        if hasattr(self.controller.policy, 'on_anchors'):  # the plan is shown once the GDH is done
-            self.controller.policy.on_anchors = self._on_early_anchors
+        self.planner = self._make_planner(policy)
+        self._planner_epoch = self.planner.epoch
+        info = self.planner.info
+        if info.warm_up_error:
+            self.get_logger().warning(f'warm-up failed ({info.warm_up_error}); the first step traces the networks')
+        elif info.warm_up_s:
+            self.get_logger().info(f'networks traced in {info.warm_up_s:.2f} s')
         self._init_state()
         self._init_io()
         watch_parameters(self, lambda: self.cfg, self._apply_config, check_config)
@@ -124,36 +111,26 @@ class PolicyNode(Node):
         self.get_logger().info(f'checkpoint {self.checkpoint}, streaming at {self.cfg.control_rate_hz} Hz; '
                                f'{READY_HINT}' if not self.cfg.auto_start else f'checkpoint {self.checkpoint}')
 
-    def _load_policy(self):
-        from rev_core.policy import RevPolicy
-        self.checkpoint = self.cfg.checkpoint or default_checkpoint()
-        if self.cfg.method != 'rev':
-            from rev_core.methods import load_method
-            policy = load_method(self.checkpoint, self.cfg.method, ddim_steps=self.cfg.ddim_steps or None)
-        else:
-            policy = RevPolicy.from_checkpoint(
-                self.checkpoint, device=self.cfg.device, ddim_steps=self.cfg.ddim_steps or None,
-                tpp_every=self.cfg.tpp_every or None, interpolator=self.cfg.interpolator,
-                gripper_guard=gripper_guard_of(self.cfg))
-        if policy.cfg.encoder.type == 'state':
-            from rev_core.checkpoint import CheckpointError
-            raise CheckpointError(f'checkpoint {self.checkpoint} is a DIAGNOSTIC (encoder.type: state, the '
-                                  'simulator\'s object pose): it runs in `rev eval` only, never on a robot')
-        return policy
+    def _make_planner(self, policy=None):
+        """The planner (`planner` parameter): the policy in a child process, or on a thread of
+        this one (always for a `policy` object given to the constructor)."""
+        from rev_ros.rollout.policy_loading import build_controller
+        spec = self._policy_spec(self.cfg)
+        if policy is None and self.cfg.planner == 'process':
+            from rev_ros.rollout.planner_process import PlannerProcess
+            return PlannerProcess(spec, on_result=self._plan_ready.trigger, on_anchors=self._on_early_anchors)
+        controller, info = build_controller(spec, policy)
+        if info.early_anchors:  # the plan is shown once the GDH is done
+            controller.policy.on_anchors = self._on_early_anchors
+        return PlannerThread(controller, on_result=self._plan_ready.trigger, info=info)
 
-    def _warm_up(self, policy):
-        """Trace the policy's networks before the first episode (RevPolicy.warm_up, about 1 s), so
-        the first plan and the first referring point are not late by that much."""
-        warm_up = getattr(policy, 'warm_up', None)
-        if warm_up is None:
-            return
-        try:
-            seconds = warm_up()
-        except Exception as err:  # noqa: BLE001 - the first step traces instead
-            self.get_logger().warning(f'warm-up failed ({err!r}); the first step traces the networks')
-            return
-        if seconds:
-            self.get_logger().info(f'networks traced in {seconds:.2f} s')
+    def _policy_spec(self, cfg):
+        from rev_ros.rollout.policy_loading import PolicySpec
+        self.checkpoint = cfg.checkpoint or default_checkpoint()
+        return PolicySpec(self.checkpoint, method=cfg.method, device=cfg.device, ddim_steps=cfg.ddim_steps or None,
+                          tpp_every=cfg.tpp_every or None, interpolator=cfg.interpolator,
+                          gripper_guard=gripper_guard_of(cfg), retarget_m=cfg.retarget_m,
+                          controller=self._controller_config(cfg))
 
     @staticmethod
     def _controller_config(cfg):
@@ -168,14 +145,14 @@ class PolicyNode(Node):
         """A live parameter change (validated by check_config) takes effect now."""
         self.cfg = cfg
         self.frames = known_frames(cfg)
-        self.controller.cfg = self._controller_config(cfg)
+        self.planner.configure_controller(self._controller_config(cfg))
         self.planner.configure(ddim_steps=cfg.ddim_steps or self.default_ddim_steps,
                                tpp_every=cfg.tpp_every or None, interpolator=cfg.interpolator,
                                retarget_m=cfg.retarget_m, gripper_guard=gripper_guard_of(cfg))
 
     def _init_state(self):
         self.checkpoint = getattr(self, 'checkpoint', '(given)')
-        self.default_ddim_steps = getattr(self.controller.policy, 'ddim_steps', None)
+        self.default_ddim_steps = self.planner.info.ddim_steps
         self.rgb = None
         self.last_image_time = None
         self.tcp_pose = None
@@ -217,8 +194,7 @@ class PolicyNode(Node):
         self.create_subscription(DiagnosticStatus, cfg.ik_status_topic, self._on_ik_status, qos.LATCHED)
         self.create_subscription(Path, cfg.referring_path_topic, self._on_path_bytes, qos.COMMANDS, raw=True)
         self.depth_input = None  # depth + camera_info only for checkpoints that observe point clouds
-        if getattr(getattr(self.controller.policy, 'cfg', None), 'encoder', None) is not None \
-                and self.controller.policy.cfg.encoder.type == 'points':
+        if self.planner.info.encoder_type == 'points':
             from rev_ros.nodes.depth_input import DepthInput
             self.depth_input = DepthInput(self, lambda: self.frames, lambda: self.cfg.camera_timeout_s)
         self.target_pub = self.create_publisher(PoseStamped, cfg.target_pose_topic, qos.COMMANDS)
@@ -388,8 +364,6 @@ class PolicyNode(Node):
         self.status.note = ''
         if self.episode_active:
             self.pending_points = []
-        else:
-            self.controller.referring_points = []
         resp.success, resp.message = True, 'referring point cleared'
         return resp
 
@@ -471,6 +445,9 @@ class PolicyNode(Node):
             self.get_logger().info(f'{self.status.state} is over: resuming')
             self.status.clear('hold')
             self.status.state = 'running'
+        if self.planner.epoch != self._planner_epoch:  # the policy's state died with its process
+            self._planner_epoch = self.planner.epoch
+            self.restart_reason = self.restart_reason or 'the planner process was restarted'
         if self.restart_reason:
             self._start_episode(self.restart_reason)
         self._collect_plan()
@@ -482,7 +459,7 @@ class PolicyNode(Node):
             j = self.pass_at.pop(target.seq, None)
             if j is not None and j < len(self.passed):
                 self.passed[j] = True
-        elif self.controller.done and not self.planner.busy and self.pending_points is None:
+        elif self.planner.done and not self.planner.busy and self.pending_points is None:
             self.episode_active = False
             self.status.state = 'done'
             if self.points and not all(self.passed):
@@ -523,7 +500,7 @@ class PolicyNode(Node):
                                 seq=None if target is None else target.seq, new=self.pending_new, t=self.pending_t)
             self._splice_timing = (self.pending_t, now)
             self.pending_points, self.pending_new, self.last_replan = None, False, now
-        elif len(self.stream) <= self._lookahead() and not self.controller.done:
+        elif len(self.stream) <= self._lookahead() and not self.planner.done:
             self.planner.submit(self._observation())
 
     def _targets_during(self, seconds: float) -> int:

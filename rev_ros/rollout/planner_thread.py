@@ -22,8 +22,6 @@ import threading
 import time
 from dataclasses import dataclass
 
-from rev_core.policy import PlanAborted
-
 
 @dataclass
 class PlanRequest:
@@ -51,12 +49,43 @@ class PlanResult:
     outcome: str = ''
 
 
-class PlannerThread:
-    """Runs PolicyController on a worker thread; one request in flight at a time."""
+def run_request(controller, req: PlanRequest) -> PlanResult:
+    """Carry out `req` on `controller` (see the module docstring; its `seconds` are left 0)."""
+    outcome = ''
+    if req.kind == 'reset':
+        controller.reset(req.obs)
+    if req.points is not None:
+        outcome = controller.set_referring_points(req.points, new=req.new, t=req.t)
+    if req.kind == 'splice' and outcome != 'new':
+        return PlanResult(req, [], None, 0.0, outcome)
+    chunk = controller.next_chunk(req.obs)
+    return PlanResult(req, chunk, controller.last_segment, 0.0, outcome)
 
-    def __init__(self, controller, on_result=None):
+
+def apply_settings(controller, settings: dict) -> None:
+    """Policy attributes by name; '.controller_cfg' replaces the controller's config."""
+    for name, value in settings.items():
+        if name == '.controller_cfg':
+            controller.cfg = value
+        else:
+            setattr(controller.policy, name, value)
+
+
+class PlannerThread:
+    """Runs PolicyController on a worker thread; one request in flight at a time.
+
+    Args:
+        controller: the PolicyController.
+        on_result: called on the worker thread as each result is ready.
+        info: the policy's PlannerInfo (`rev_ros.rollout.policy_loading`), for the node.
+    """
+
+    epoch = 0  # the policy never restarts in a thread (PlannerProcess counts its child processes)
+
+    def __init__(self, controller, on_result=None, info=None):
         self.controller = controller
         self.on_result = on_result
+        self.info = info
         self.lock = threading.Lock()
         self.requests = queue.Queue(maxsize=1)
         self.results = queue.Queue()
@@ -85,6 +114,15 @@ class PlannerThread:
         """Set policy attributes before the next request runs."""
         self._settings = {**self._settings, **attrs}
 
+    def configure_controller(self, cfg) -> None:
+        """Give the controller a new ControllerConfig before the next request runs."""
+        self._settings = {**self._settings, '.controller_cfg': cfg}
+
+    @property
+    def done(self) -> bool:
+        """True once the policy has emitted its episode's last segment."""
+        return self.controller.done
+
     def invalidate(self) -> None:
         """Results of requests submitted before now are dropped."""
         self.generation += 1
@@ -105,22 +143,14 @@ class PlannerThread:
 
     def _apply_settings(self) -> None:
         settings, self._settings = self._settings, {}
-        for name, value in settings.items():
-            setattr(self.controller.policy, name, value)
+        apply_settings(self.controller, settings)
 
     def _run(self, req: PlanRequest) -> PlanResult:
         self._apply_settings()
-        outcome = ''
-        if req.kind == 'reset':
-            self.controller.reset(req.obs)
-        if req.points is not None:
-            outcome = self.controller.set_referring_points(req.points, new=req.new, t=req.t)
-        if req.kind == 'splice' and outcome != 'new':
-            return PlanResult(req, [], None, 0.0, outcome)
-        chunk = self.controller.next_chunk(req.obs)
-        return PlanResult(req, chunk, self.controller.last_segment, 0.0, outcome)
+        return run_request(self.controller, req)
 
     def _work(self):
+        from rev_core.policy import PlanAborted
         while True:
             req = self.requests.get()
             if req is None:

@@ -1,0 +1,348 @@
+"""PlannerProcess: PlannerThread's interface, with the policy in a child process.
+
+policy_node streams targets at 30 Hz from its executor while the policy plans. With the
+planner on a thread of the node's own process the two share one interpreter lock: every
+callback of the executor (joint states, images, the stream's timer) waits for the planning
+thread to let go of it, several ms each time, and on this 2-core machine the 30 Hz timer
+fell behind by up to 470 ms while a re-plan ran (README, `rev bench referring`). In a child
+process the policy has its own interpreter; the node's process never imports torch.
+
+The child is `python -m rev_ros.rollout.planner_process FD ABORT_FD`, started in its own
+session (a terminal's Ctrl-C reaches only the node, which stops it). It talks pickles over a
+socket pair:
+
+    node -> child                               child -> node
+    PolicySpec                                  ('ready', PlannerInfo) | ('error', kind, text)
+    ('settings', {name: value})                 -
+    ('plan', id, PlanRequest)                   ('anchors', id, anchors, ks)  (early, optional)
+                                                ('result', id, chunk, segment, s, outcome, error, done)
+    None (or the socket closing): exit          -
+
+A preempt writes the running request's id to a pipe the policy polls before every network
+call (RevPolicy.abort). If the child dies (killed, out of memory) the request in flight fails
+with the reason, a new child is started and `epoch` counts it: the node restarts its episode,
+since the policy's state died with the old child.
+"""
+import os
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import threading
+import time
+import types
+from dataclasses import fields, is_dataclass
+from multiprocessing.connection import Connection
+
+from rev_ros.rollout.planner_thread import PlanRequest, PlanResult
+
+START_TIMEOUT_S = 180.0   # torch import + checkpoint + tracing; minutes on a loaded machine at worst
+RESPAWN_DELAY_S = 1.0     # a child that dies at once is not restarted in a tight loop
+ID = struct.Struct('<q')
+
+
+class PlanningError(RuntimeError):
+    """A request failed in the planner process (the text says how)."""
+
+
+class PlannerProcess:
+    """Runs a PolicyController (built from a PolicySpec) in a child process; one request in flight.
+
+    Args:
+        spec: rev_ros.rollout.policy_loading.PolicySpec.
+        on_result: called (on a reader thread) as each result is ready.
+        on_anchors: called (on the reader thread) with (anchors (N1, 8), ks) when the policy's
+            global head is done, before the result.
+        start_timeout_s: how long the first child may take to load (then RuntimeError).
+
+    Raises (on construction): rev_core.checkpoint.CheckpointError for an unusable checkpoint,
+    ValueError for bad settings, PlanningError when the child could not start.
+    """
+
+    def __init__(self, spec, on_result=None, on_anchors=None, start_timeout_s: float = START_TIMEOUT_S):
+        self.spec, self.on_result, self.on_anchors = spec, on_result, on_anchors
+        self.start_timeout_s = float(start_timeout_s)
+        self.busy, self.generation, self.epoch, self.done = False, 0, 0, False
+        self.info = None
+        self._lock = threading.Lock()
+        self._results = []
+        self._settings = {}
+        self._inflight = None   # (id, PlanRequest) of the request being planned
+        self._next_id = 0
+        self._stopping = False
+        self._proc = self._conn = self._abort_w = None
+        self.info = self._start()
+        self._reader = threading.Thread(target=self._read, name='policy_planner_reader', daemon=True)
+        self._reader.start()
+
+    # ---- the node's side (its executor thread) ---------------------------------------------
+    def submit(self, obs, kind: str = 'step', points=None, seq=None, new=None, t=None) -> None:
+        """Ask for a plan from `obs` (kinds as PlannerThread.submit)."""
+        req = PlanRequest(kind, obs, None if points is None else list(points), seq, self.generation, new, t)
+        with self._lock:
+            self.busy = True
+            self._next_id += 1
+            self._inflight = (self._next_id, req)
+            conn, settings, self._settings = self._conn, self._settings, {}
+        try:
+            if conn is None:
+                raise OSError('the planner process is restarting')
+            if settings:
+                conn.send(('settings', settings))
+            conn.send(('plan', self._next_id, req))
+        except (OSError, ValueError) as err:
+            self._settings = {**settings, **self._settings}
+            self._finish(self._next_id, PlanResult(req, [], None, 0.0), PlanningError(f'planner process: {err}'))
+
+    def preempt(self) -> bool:
+        """Give up the running request if it is a 'step' (True if one was asked to stop)."""
+        inflight = self._inflight
+        if inflight is None or inflight[1].kind != 'step' or self._abort_w is None:
+            return False
+        try:
+            os.write(self._abort_w, ID.pack(inflight[0]))
+        except OSError:
+            return False
+        return True
+
+    def configure(self, **attrs) -> None:
+        """Set policy attributes before the next request runs."""
+        self._settings = {**self._settings, **attrs}
+
+    def configure_controller(self, cfg) -> None:
+        """Give the controller a new ControllerConfig before the next request runs."""
+        self._settings = {**self._settings, '.controller_cfg': cfg}
+
+    def invalidate(self) -> None:
+        """Results of requests submitted before now are dropped."""
+        self.generation += 1
+
+    def poll(self) -> PlanResult | None:
+        """The result of a finished current-generation request, else None (errors re-raised; a
+        preempted step has no result)."""
+        with self._lock:
+            if not self._results:
+                return None
+            result, error = self._results.pop(0)
+            self.busy = bool(self._results) or self._inflight is not None
+        if error is not None:
+            raise error
+        if result.outcome == 'aborted':
+            return None
+        return None if result.request.generation != self.generation else result
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """End the child (waits for a step in progress, at most `timeout` s, then kills it)."""
+        self._stopping = True
+        proc, conn = self._proc, self._conn
+        if conn is not None:
+            try:
+                conn.send(None)
+            except (OSError, ValueError):
+                pass
+        if proc is not None:
+            try:
+                proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(1.0)
+        self._close()
+        if self._reader.is_alive() and self._reader is not threading.current_thread():
+            self._reader.join(timeout)
+
+    @property
+    def pid(self) -> int | None:
+        """The child's process id (None between a death and its restart)."""
+        return None if self._proc is None else self._proc.pid
+
+    # ---- the child's lifecycle ------------------------------------------------------------
+    def _start(self):
+        """Start a child, hand it the spec and wait for its PlannerInfo (raises on failure)."""
+        ours, theirs = socket.socketpair()
+        abort_r, abort_w = os.pipe()
+        env = {**os.environ, 'OMP_NUM_THREADS': os.environ.get('OMP_NUM_THREADS', '1')}
+        try:
+            proc = subprocess.Popen([sys.executable, '-m', 'rev_ros.rollout.planner_process',
+                                     str(theirs.fileno()), str(abort_r)],
+                                    pass_fds=(theirs.fileno(), abort_r), stdin=subprocess.DEVNULL,
+                                    start_new_session=True, env=env)
+        finally:
+            theirs.close()
+            os.close(abort_r)
+        conn = Connection(ours.detach())
+        try:
+            conn.send(self.spec)
+            reply = conn.recv() if conn.poll(self.start_timeout_s) else ('error', 'timeout', (
+                f'no answer in {self.start_timeout_s:.0f} s'))
+        except (EOFError, OSError) as err:
+            reply = ('error', 'died', f'exited before it was ready ({err or proc.poll()})')
+        if reply[0] != 'ready':
+            conn.close()
+            os.close(abort_w)
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait(5.0)
+            raise _startup_error(reply[1], reply[2])
+        self._proc, self._conn, self._abort_w = proc, conn, abort_w
+        return reply[1]
+
+    def _close(self) -> None:
+        conn, abort_w, self._conn, self._abort_w = self._conn, self._abort_w, None, None
+        if conn is not None:
+            conn.close()
+        if abort_w is not None:
+            os.close(abort_w)
+
+    def _read(self) -> None:
+        """Reader thread: results and early anchors; a dead child is reported and replaced."""
+        while not self._stopping:
+            conn = self._conn
+            try:
+                msg = conn.recv()
+            except (EOFError, OSError, AttributeError):
+                if self._stopping:
+                    return
+                self._replace_dead_child()
+                continue
+            self._dispatch(msg)
+
+    def _dispatch(self, msg) -> None:
+        if msg[0] == 'anchors':
+            _, req_id, anchors, ks = msg
+            inflight = self._inflight
+            if self.on_anchors is not None and inflight is not None and inflight[0] == req_id \
+                    and inflight[1].generation == self.generation:
+                self.on_anchors(anchors, ks)
+        elif msg[0] == 'result':
+            _, req_id, chunk, segment, seconds, outcome, error, done = msg
+            inflight = self._inflight
+            if inflight is None or inflight[0] != req_id:
+                return
+            self.done = bool(done)
+            self._finish(req_id, PlanResult(inflight[1], chunk, segment, seconds, outcome),
+                         None if error is None else PlanningError(error))
+
+    def _finish(self, req_id: int, result: PlanResult, error) -> None:
+        with self._lock:
+            if self._inflight is not None and self._inflight[0] == req_id:
+                self._inflight = None
+            self._results.append((result, error))
+        if self.on_result is not None:
+            try:
+                self.on_result()
+            except Exception:  # noqa: BLE001 - e.g. the node's context is gone at shutdown
+                pass
+
+    def _replace_dead_child(self) -> None:
+        """Fail the request in flight with the child's exit code, then start a new child."""
+        proc = self._proc
+        code = None
+        if proc is not None:
+            try:
+                code = proc.wait(2.0)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                code = proc.wait(2.0)
+        with self._lock:
+            self._close()
+            self._proc = None
+            inflight = self._inflight
+        if inflight is not None:
+            self._finish(inflight[0], PlanResult(inflight[1], [], None, 0.0),
+                         PlanningError(f'the planner process exited (code {code}); restarting it'))
+        while not self._stopping:
+            time.sleep(RESPAWN_DELAY_S)
+            try:
+                self.info = self._start()
+            except Exception as err:  # noqa: BLE001 - try again; the node reports the failed requests
+                print(f'[policy_node] planner process restart failed: {err}', file=sys.stderr, flush=True)
+                continue
+            self.done = False
+            self.epoch += 1
+            return
+
+
+def _startup_error(kind: str, text: str) -> Exception:
+    if kind == 'CheckpointError':
+        from rev_core.checkpoint import CheckpointError
+        return CheckpointError(text)
+    if kind in ('ValueError', 'FileNotFoundError'):
+        return ValueError(text)
+    return PlanningError(f'the planner process could not start: {text}')
+
+
+# ---- the child ----------------------------------------------------------------------------
+class _AbortWatch:
+    """RevPolicy.abort of the child: True when the node asked to give up request `current`."""
+
+    def __init__(self, fd: int):
+        self.fd, self.current, self.asked = fd, 0, 0
+        os.set_blocking(fd, False)
+
+    def __call__(self) -> bool:
+        try:
+            data = os.read(self.fd, 4096)
+        except BlockingIOError:
+            data = b''
+        for (req_id,) in ID.iter_unpack(data[:len(data) - len(data) % ID.size]):
+            self.asked = max(self.asked, req_id)
+        return self.asked == self.current
+
+
+def _plain(segment):
+    """A Segment as a SimpleNamespace (unpickling it needs no torch on the node's side)."""
+    if segment is None or not is_dataclass(segment):
+        return segment
+    return types.SimpleNamespace(**{f.name: getattr(segment, f.name) for f in fields(segment)})
+
+
+def _serve(conn: Connection, abort: _AbortWatch) -> int:
+    from rev_core.policy import PlanAborted
+    from rev_ros.rollout.planner_thread import apply_settings, run_request
+    from rev_ros.rollout.policy_loading import build_controller
+    spec = conn.recv()
+    try:
+        controller, info = build_controller(spec)
+    except Exception as err:  # noqa: BLE001 - the node prints it in one line
+        conn.send(('error', type(err).__name__, str(err)))
+        return 0
+    policy = controller.policy
+    if hasattr(policy, 'abort'):
+        policy.abort = abort
+    if hasattr(policy, 'on_anchors'):
+        policy.on_anchors = lambda anchors, ks: conn.send(('anchors', abort.current, anchors, ks))
+    conn.send(('ready', info))
+    while True:
+        msg = conn.recv()
+        if msg is None:
+            return 0
+        if msg[0] == 'settings':
+            apply_settings(controller, msg[1])
+            continue
+        _, req_id, req = msg
+        abort.current = req_id
+        start, error, result = time.perf_counter(), None, None
+        try:
+            result = run_request(controller, req)
+        except PlanAborted:
+            result = PlanResult(req, [], None, 0.0, 'aborted')
+        except Exception as err:  # noqa: BLE001 - reported by the node, never ends the child
+            error = repr(err)
+        seconds = time.perf_counter() - start
+        chunk, segment, outcome = ([], None, '') if result is None else (result.chunk, result.segment, result.outcome)
+        conn.send(('result', req_id, chunk, _plain(segment), seconds, outcome, error, controller.done))
+
+
+def child_main(argv) -> int:
+    """Entry of the child: serve the node until it says stop or goes away (always exit 0)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the node stops us; a Ctrl-C is the node's
+    conn = Connection(int(argv[0]))
+    try:
+        return _serve(conn, _AbortWatch(int(argv[1])))
+    except (EOFError, OSError, KeyboardInterrupt):  # the node is gone
+        return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(child_main(sys.argv[1:]))

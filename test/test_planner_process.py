@@ -1,0 +1,127 @@
+"""PlannerProcess: policy_node's planner in a child process plans exactly what the same
+PolicyController plans on a thread, gives up a step on preempt, survives the death of its
+child (the request in flight fails with the reason, a new child takes over, `epoch` counts it),
+refuses a bad checkpoint in one line and keeps torch out of the node's process."""
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from rev_ros.paths import checkpoint_path
+from rev_ros.rollout.observation import LiveObservation
+from rev_ros.rollout.planner_process import PlannerProcess, PlanningError
+from rev_ros.rollout.planner_thread import PlannerThread
+from rev_ros.rollout.policy_loading import PolicySpec, build_controller
+
+CKPT = str(checkpoint_path('pick_place'))
+POINT = np.array([0.30, 0.05, 0.15])
+
+
+def _obs(x=0.25):
+    rgb = np.random.default_rng(3).integers(0, 255, (128, 128, 3), dtype=np.uint8)
+    return LiveObservation(rgb, np.array([x, 0.0, 0.20, 1.0, 0.0, 0.0, 0.0]), 0.07)
+
+
+class _Waiter:
+    def __init__(self):
+        self.event, self.anchors = threading.Event(), []
+
+    def on_anchors(self, anchors, ks):
+        self.anchors.append((np.array(anchors), list(ks)))
+
+    def result(self, planner, timeout=60.0):
+        """The next result (errors raised), or None once the planner is idle without one."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            self.event.wait(0.5)
+            self.event.clear()
+            result = planner.poll()
+            if result is not None or not planner.busy:
+                return result
+        raise AssertionError('no result in time')
+
+
+def _requests():
+    return [('reset', [POINT]), ('step', None), ('step', None), ('splice', [POINT + 0.1]), ('step', None)]
+
+
+def _run(planner, waiter):
+    out = []
+    for kind, points in _requests():
+        planner.submit(_obs(), kind, points=points, seq=None, new=True if kind == 'splice' else None)
+        result = waiter.result(planner)
+        out.append((result.chunk, result.segment.anchors, result.segment.ks, planner.done))
+    return out
+
+
+def test_process_plans_exactly_what_the_thread_plans():
+    spec = PolicySpec(CKPT)
+    thread_waiter, process_waiter = _Waiter(), _Waiter()
+    controller, info = build_controller(spec)
+    controller.policy.on_anchors = thread_waiter.on_anchors
+    in_thread = PlannerThread(controller, on_result=thread_waiter.event.set, info=info)
+    in_process = PlannerProcess(spec, on_result=process_waiter.event.set, on_anchors=process_waiter.on_anchors)
+    try:
+        assert in_process.info.encoder_type == info.encoder_type and in_process.info.ddim_steps == info.ddim_steps
+        expected, got = _run(in_thread, thread_waiter), _run(in_process, process_waiter)
+    finally:
+        in_thread.stop()
+        in_process.stop()
+    for (chunk_a, anchors_a, ks_a, done_a), (chunk_b, anchors_b, ks_b, done_b) in zip(expected, got):
+        assert len(chunk_a) == len(chunk_b) > 0
+        for (pose_a, open_a), (pose_b, open_b) in zip(chunk_a, chunk_b):
+            np.testing.assert_array_equal(pose_a, pose_b)
+            assert open_a == open_b
+        np.testing.assert_array_equal(anchors_a, anchors_b)
+        assert ks_a == ks_b and done_a == done_b
+    assert len(process_waiter.anchors) == len(thread_waiter.anchors) == len(_requests())
+    for (a, ks_a), (b, ks_b) in zip(thread_waiter.anchors, process_waiter.anchors):
+        np.testing.assert_array_equal(a, b)
+        assert ks_a == ks_b
+
+
+def test_preempt_kill_and_restart():
+    waiter = _Waiter()
+    planner = PlannerProcess(PolicySpec(CKPT, warm_up=False), on_result=waiter.event.set)
+    try:
+        planner.submit(_obs(), 'reset', points=[POINT])
+        assert waiter.result(planner).chunk
+        assert not planner.preempt()  # nothing in flight
+        planner.submit(_obs())
+        assert planner.preempt()      # a step is given up: no result
+        assert waiter.result(planner) is None and not planner.busy
+        pid = planner.pid
+        planner.submit(_obs())
+        os.kill(pid, signal.SIGKILL)
+        with pytest.raises(PlanningError, match='exited'):
+            waiter.result(planner)
+        end = time.monotonic() + 60.0
+        while planner.epoch == 0 and time.monotonic() < end:
+            time.sleep(0.1)
+        assert planner.epoch == 1 and planner.pid not in (None, pid)
+        planner.submit(_obs(), 'reset', points=[])
+        assert waiter.result(planner).chunk  # the new child plans
+    finally:
+        planner.stop()
+    assert planner._proc.poll() == 0  # it exited when told to
+
+
+def test_bad_checkpoint_is_one_clear_error(tmp_path):
+    from rev_core.checkpoint import CheckpointError
+    with pytest.raises(CheckpointError, match=str(tmp_path)):
+        PlannerProcess(PolicySpec(str(tmp_path)))
+
+
+def test_the_node_side_never_imports_torch():
+    code = ('import sys; from rev_ros.rollout.planner_process import PlannerProcess; '
+            'from rev_ros.rollout.policy_loading import PolicySpec; '
+            f'p = PlannerProcess(PolicySpec({CKPT!r}, warm_up=False)); p.stop(); '
+            'print("torch" in sys.modules)')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == 'False'
