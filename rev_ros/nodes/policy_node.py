@@ -24,6 +24,8 @@ position and velocity). Bursts are coalesced: the latest list wins, at most one 
 `min_replan_interval_s`. A point while `ready` starts the episode; one after `done` is kept
 for the next rev/reset.
 """
+import functools
+import threading
 import time
 from collections import deque
 
@@ -52,6 +54,7 @@ from rev_ros.nodes.policy_config import (RANGES, PolicyNodeConfig, check_config,
                                          gripper_guard_of, known_frames, read_only_names, unknown_frame_hint)
 from rev_ros.nodes.status_board import StatusBoard
 from rev_ros.rollout.observation import LiveObservation
+from rev_ros.rollout.periodic import PeriodicThread
 from rev_ros.rollout.planner_thread import PlannerThread
 from rev_ros.rollout.target_stream import TargetStream
 
@@ -96,7 +99,7 @@ class PolicyNode(Node):
         from rev_ros.arm.motion import load_motion_limits
         self.max_joint_speed = np.asarray(load_motion_limits().max_velocity, dtype=float)
         # a finished plan wakes the executor at once (collected in _on_plan_ready, not at the next tick)
-        self._plan_ready = ThreadWake(self, self._on_plan_ready)
+        self._plan_ready = ThreadWake(self, self._locked(self._on_plan_ready))
         self.planner = self._make_planner(policy)
         self._planner_epoch = self.planner.epoch
         info = self.planner.info
@@ -107,7 +110,9 @@ class PolicyNode(Node):
         self._init_state()
         self._init_io()
         watch_parameters(self, lambda: self.cfg, self._apply_config, check_config)
-        self.timer = self.create_timer(1.0 / self.cfg.control_rate_hz, self._on_timer)
+        self.timer = self.create_timer(1.0 / self.cfg.control_rate_hz, self._locked(self._on_timer))
+        self.streamer = PeriodicThread(1.0 / self.cfg.control_rate_hz, self._stream_tick, name='policy_target_stream',
+                                       on_error=self._on_stream_error)
         self.get_logger().info(f'checkpoint {self.checkpoint}, streaming at {self.cfg.control_rate_hz} Hz; '
                                f'{READY_HINT}' if not self.cfg.auto_start else f'checkpoint {self.checkpoint}')
 
@@ -162,6 +167,12 @@ class PolicyNode(Node):
         self.ik_state, self.ik_state_time = '', None  # ik_node's last status word and its receive time
         self.gripper_m = robot.GRIPPER_MAX_M
         self.stream = TargetStream()
+        # the stream thread pops targets while the executor plans, splices and holds: both under
+        # this lock; the executor opens the stream (running, nothing holds the arm) or closes it
+        self.lock = threading.RLock()
+        self.stream_open = False
+        self.dry_ticks = 0           # stream ticks with nothing queued while a plan was coming
+        self._dry_seen = 0
         self.status = StatusBoard()
         self.episode_active = False
         self.points = []              # referring points in order (base_frame, m)
@@ -190,9 +201,10 @@ class PolicyNode(Node):
         cfg = self.cfg
         self.create_subscription(Image, cfg.image_topic, self._on_image, qos.SENSOR_DATA)
         self.create_subscription(JointState, cfg.joint_states_topic, self._on_joint_state, qos.STATE)
-        self.create_subscription(PointStamped, cfg.referring_point_topic, self._on_point, qos.COMMANDS)
+        self.create_subscription(PointStamped, cfg.referring_point_topic, self._locked(self._on_point), qos.COMMANDS)
         self.create_subscription(DiagnosticStatus, cfg.ik_status_topic, self._on_ik_status, qos.LATCHED)
-        self.create_subscription(Path, cfg.referring_path_topic, self._on_path_bytes, qos.COMMANDS, raw=True)
+        self.create_subscription(Path, cfg.referring_path_topic, self._locked(self._on_path_bytes), qos.COMMANDS,
+                                 raw=True)
         self.depth_input = None  # depth + camera_info only for checkpoints that observe point clouds
         if self.planner.info.encoder_type == 'points':
             from rev_ros.nodes.depth_input import DepthInput
@@ -205,8 +217,8 @@ class PolicyNode(Node):
         self.anchors_pub = self.create_publisher(Path, cfg.anchors_topic, qos.LATCHED)
         self.markers_pub = self.create_publisher(MarkerArray, cfg.markers_topic, qos.LATCHED)
         self.status_pub = self.create_publisher(DiagnosticStatus, cfg.status_topic, qos.LATCHED)
-        self.create_service(Trigger, topics.POLICY_RESET, self._on_reset)
-        self.create_service(Trigger, topics.POLICY_CLEAR_POINT, self._on_clear)
+        self.create_service(Trigger, topics.POLICY_RESET, self._locked(self._on_reset))
+        self.create_service(Trigger, topics.POLICY_CLEAR_POINT, self._locked(self._on_clear))
         self.status_timer = self.create_timer(0.1, self._publish_status)
 
     # ---- inputs -------------------------------------------------------------------------
@@ -422,7 +434,18 @@ class PolicyNode(Node):
             return self.depth_input.hold_reason()
         return '', ''
 
+    def _locked(self, callback):
+        """`callback` run under the stream lock (every executor callback that touches the stream)."""
+        @functools.wraps(callback)
+        def run(*args):
+            with self.lock:
+                return callback(*args)
+        return run
+
     def _on_timer(self):
+        """Executor, at the control rate: start, hold, restart, collect plans, plan ahead, end
+        the episode; the stream thread publishes the targets (_stream_tick)."""
+        self.stream_open = False
         if not self.ik_seen and self.count_publishers(self.cfg.ik_status_topic) > 0:
             self.ik_seen = True
         if not self.episode_active:
@@ -452,24 +475,40 @@ class PolicyNode(Node):
             self._start_episode(self.restart_reason)
         self._collect_plan()
         self._submit()
-        target = self.stream.pop()
-        if target is not None:
-            self._publish_target(target)
-            self._streaming = True
-            j = self.pass_at.pop(target.seq, None)
-            if j is not None and j < len(self.passed):
-                self.passed[j] = True
-        elif self.planner.done and not self.planner.busy and self.pending_points is None:
+        if not len(self.stream) and self.planner.done and not self.planner.busy and self.pending_points is None:
             self.episode_active = False
             self.status.state = 'done'
             if self.points and not all(self.passed):
                 self.status.note = 'referring point kept for the next rev/reset'
             self.get_logger().info('episode finished: last anchor reached')
-        elif self.planner.busy and not self._streaming:
-            self._publish_target(self._hold_target())  # the first plan is coming: hold where the arm is
-        elif self.planner.busy:
+            return
+        self.stream_open = True
+        if self.dry_ticks != self._dry_seen:
+            self._dry_seen = self.dry_ticks
             self._warn(f'target stream ran dry waiting for a planning step (last {self.last_step_ms:.0f} ms, '
                        f'budget {self.cfg.step_budget_ms:.0f} ms)', key='budget')
+
+    def _stream_tick(self):
+        """Stream thread, at the control rate: publish the next target while the stream is open
+        (before the first plan of an episode: a target at the measured pose)."""
+        with self.lock:
+            if not self.stream_open or not self.episode_active:
+                return
+            target = self.stream.pop()
+            if target is not None:
+                self._streaming = True
+                j = self.pass_at.pop(target.seq, None)
+                if j is not None and j < len(self.passed):
+                    self.passed[j] = True
+            elif self.planner.busy and not self._streaming:
+                target = self._hold_target()  # the first plan is coming: hold where the arm is
+            else:
+                self.dry_ticks += self.planner.busy
+                return
+        self._publish_target(target)
+
+    def _on_stream_error(self, err):
+        self.get_logger().error(f'target stream: {err!r}', throttle_duration_sec=1.0)
 
     def _on_plan_ready(self):
         """A plan is ready (guard condition from the planner thread): take it and hand the planner
@@ -646,7 +685,8 @@ class PolicyNode(Node):
         self._publish_status()
 
     def destroy_node(self):
-        """Stop the planner thread, then destroy the node."""
+        """Stop the stream thread and the planner, then destroy the node."""
+        self.streamer.stop()
         self.planner.stop()
         return super().destroy_node()
 

@@ -1,0 +1,60 @@
+"""PeriodicThread: calls a function at a fixed rate on its own thread.
+
+policy_node streams its targets with one: the executor's 30 Hz timer fell up to 470 ms behind
+on this 2-core machine (a 200 Hz JointState subscription alone costs the SingleThreadedExecutor
+about 1.2 ms of CPU per message, `rev bench executor`), and every late tick was a gap in
+`rev/target_pose`. A sleeping thread wakes on time instead: it waits at most for the
+interpreter lock (released by the executor every 5 ms) and for a core.
+
+Ticks are on a fixed grid (t0 + n * period); a tick that comes late is run at once and the
+ones missed meanwhile are skipped, never run in a burst.
+"""
+import threading
+import time
+
+
+class PeriodicThread:
+    """Run `tick()` every `period_s` seconds until `stop()`.
+
+    Args:
+        period_s: the period, s.
+        tick: called with no arguments on the thread; an exception is passed to `on_error`
+            (the thread goes on).
+        name: the thread's name.
+        on_error: called with the exception (default: ignore it).
+    """
+
+    def __init__(self, period_s: float, tick, name: str = 'periodic', on_error=None):
+        if not period_s > 0:
+            raise ValueError(f'period_s must be > 0, got {period_s}')
+        self.period_s, self.tick, self.on_error = float(period_s), tick, on_error
+        self.ticks = 0
+        self.late_ticks = 0  # ticks that started more than one period after their slot
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        slot = time.monotonic()
+        while not self._stop.wait(max(0.0, slot - time.monotonic())):
+            now = time.monotonic()
+            if now - slot > self.period_s:
+                self.late_ticks += 1
+                slot = now  # skip the slots missed; the next one is a period from now
+            slot += self.period_s
+            self.ticks += 1
+            try:
+                self.tick()
+            except Exception as err:  # noqa: BLE001 - the stream goes on; the owner reports it
+                if self.on_error is not None:
+                    self.on_error(err)
+
+    def stop(self, timeout: float = 2.0) -> None:
+        """End the thread after its current tick (waits at most `timeout` s)."""
+        self._stop.set()
+        if self._thread is not threading.current_thread():
+            self._thread.join(timeout)
+
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
