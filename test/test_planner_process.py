@@ -100,6 +100,9 @@ def test_preempt_kill_and_restart():
         os.kill(pid, signal.SIGKILL)
         with pytest.raises(PlanningError, match='exited'):
             waiter.result(planner)
+        planner.submit(_obs())  # while the new child starts: dropped once it is up (its state is new)
+        with pytest.raises(PlanningError, match='dropped'):
+            waiter.result(planner)
         end = time.monotonic() + 60.0
         while planner.epoch == 0 and time.monotonic() < end:
             time.sleep(0.1)

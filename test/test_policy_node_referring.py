@@ -1,12 +1,15 @@
 """policy_node over real DDS, as a user drives it (issues 11, 12, 13): the ready state, a point
 that starts the episode, several points in order, a moving point, a new point spliced in
 without a jump, live parameters over the SetParameters service, frame aliases and rejections
-shown as markers, wrong-size images, the arm side going away, and a jump of the arm.
+shown as markers, wrong-size images, the arm side going away, a jump of the arm, and the
+planner process killed (a new one takes over).
 
 The test process plays the robot (joint states + real rendered camera frames, as in
 test_policy_node.py); the node runs with the shipped config/nodes/policy_node.yaml.
 """
 import ast
+import os
+import signal
 import subprocess
 import sys
 import time
@@ -313,3 +316,39 @@ def test_9_a_jump_of_the_measured_arm_restarts_from_the_measured_pose(user):
     # ... then the episode restarts from where the arm now is
     assert fake.spin_until(lambda: _values(fake).get('state') == 'running' and near_new_pose(), 20.0), \
         'the policy kept its old plan after the arm jumped'
+
+
+def _planner_children(pid):
+    """Pids of the planner processes whose parent is `pid`."""
+    found = []
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit():
+            continue
+        try:
+            ppid = int(open(f'/proc/{entry}/stat').read().rsplit(')', 1)[1].split()[1])
+            cmd = open(f'/proc/{entry}/cmdline', 'rb').read()
+        except (OSError, ValueError, IndexError):
+            continue
+        if ppid == pid and b'planner_process' in cmd:
+            found.append(int(entry))
+    return found
+
+
+def test_10_a_killed_planner_process_is_replaced_and_steering_goes_on(user):
+    proc, fake = user
+    assert fake.spin_until(lambda: _values(fake).get('state') in ('ready', 'running', 'done'), 60.0), _values(fake)
+    _restart(fake)
+    children = _planner_children(proc.pid)
+    assert len(children) == 1, children
+    os.kill(children[0], signal.SIGKILL)
+    t_kill = time.monotonic()
+    # the status says so once the new child is up (the episode restarts from the measured pose)
+    assert fake.spin_until(lambda: fake.status_after(t_kill, 'planner process died and was replaced'), 60.0), \
+        [st[1] for st in fake.statuses[-5:]]
+    assert len(_planner_children(proc.pid)) == 1 and _planner_children(proc.pid) != children
+    assert proc.poll() is None
+    point = np.array([0.22, -0.08, 0.25])  # far from test_9's point: a new one, not a moved one
+    _restart(fake)
+    t0 = time.monotonic()
+    fake.point_pub.publish(make_point_stamped(point))
+    assert fake.spin_until(lambda: fake.anchors_through(point, t0), 30.0), 'the new planner did not steer'

@@ -470,6 +470,8 @@ class PolicyNode(Node):
             self.status.state = 'running'
         if self.planner.epoch != self._planner_epoch:  # the policy's state died with its process
             self._planner_epoch = self.planner.epoch
+            self._warn('the planner process died and was replaced: the episode restarts from the measured pose',
+                       key='planner')
             self.restart_reason = self.restart_reason or 'the planner process was restarted'
         if self.restart_reason:
             self._start_episode(self.restart_reason)

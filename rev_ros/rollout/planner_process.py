@@ -67,7 +67,8 @@ class PlannerProcess:
         self.info = None
         self._lock = threading.Lock()
         self._results = []
-        self._settings = {}
+        self._settings = {}          # settings not yet sent
+        self._sent_settings = {}     # every setting sent so far (a new child gets them all)
         self._inflight = None   # (id, PlanRequest) of the request being planned
         self._next_id = 0
         self._stopping = False
@@ -84,16 +85,17 @@ class PlannerProcess:
             self.busy = True
             self._next_id += 1
             self._inflight = (self._next_id, req)
-            conn, settings, self._settings = self._conn, self._settings, {}
+            conn = self._conn
+            settings, self._settings = (self._settings, {}) if conn is not None else ({}, self._settings)
+        if conn is None:  # a child is being started: the request fails once it is up (_replace_dead_child)
+            return
         try:
-            if conn is None:
-                raise OSError('the planner process is restarting')
             if settings:
                 conn.send(('settings', settings))
+                self._sent_settings.update(settings)
             conn.send(('plan', self._next_id, req))
-        except (OSError, ValueError) as err:
+        except (OSError, ValueError):  # the child just died: the reader reports it and starts a new one
             self._settings = {**settings, **self._settings}
-            self._finish(self._next_id, PlanResult(req, [], None, 0.0), PlanningError(f'planner process: {err}'))
 
     def preempt(self) -> bool:
         """Give up the running request if it is a 'step' (True if one was asked to stop)."""
@@ -184,6 +186,8 @@ class PlannerProcess:
                 proc.kill()
             proc.wait(5.0)
             raise _startup_error(reply[1], reply[2])
+        if self._sent_settings:  # a new child after a death: the live parameter changes made before it
+            conn.send(('settings', dict(self._sent_settings)))
         self._proc, self._conn, self._abort_w = proc, conn, abort_w
         return reply[1]
 
@@ -251,6 +255,8 @@ class PlannerProcess:
         if inflight is not None:
             self._finish(inflight[0], PlanResult(inflight[1], [], None, 0.0),
                          PlanningError(f'the planner process exited (code {code}); restarting it'))
+        print(f'[policy_node] the planner process exited (code {code}); starting a new one',
+              file=sys.stderr, flush=True)
         while not self._stopping:
             time.sleep(RESPAWN_DELAY_S)
             try:
@@ -260,6 +266,10 @@ class PlannerProcess:
                 continue
             self.done = False
             self.epoch += 1
+            inflight = self._inflight  # submitted while the child was starting: its state is gone
+            if inflight is not None:
+                self._finish(inflight[0], PlanResult(inflight[1], [], None, 0.0),
+                             PlanningError('the planner process was restarted; the request was dropped'))
             return
 
 
