@@ -11,10 +11,13 @@ a hold of the arm side, or when the measured tcp jumps (a sim reset, a restart),
 restarts from the measured pose instead of resuming an old plan; after a jump no targets go out
 (holding_arm_jumped, up to JUMP_HOLD_S) until ik_node ramps its command to the measured joints.
 
-Planning runs on a worker thread (everything touching the policy runs there), started
-`lookahead` targets before the current segment runs out, or earlier when recent steps were
-slower than that (`adaptive_lookahead`). A new point list gives up a running step for the old
-one (PlannerThread.preempt); rev/anchors goes out as soon as the global head is done. A
+Planning runs in a child process (PlannerProcess; `planner:=thread`: a worker thread of this
+one), so it never holds Python's interpreter lock against this node's callbacks; everything
+touching the policy runs there. A stream thread (PeriodicThread) publishes the queued targets at
+the control rate; the executor's timer does the bookkeeping, both under one lock. The next
+segment is planned `lookahead` targets before the current one runs out, or earlier when recent
+steps were slower than that (`adaptive_lookahead`). A new point list gives up a running step
+for the old one (preempt); rev/anchors goes out as soon as the global head is done. A
 moving point is led by its velocity (PolicyController, `lead_moving_points`). Points (one, or the list of a path,
 which replaces the whole list) follow RevPolicy.set_referring_points: slots k1 < k2 < ... after
 the executed history; a list moved by at most `retarget_m` per point keeps its slots (a moving
