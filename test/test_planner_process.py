@@ -92,9 +92,11 @@ def test_preempt_kill_and_restart():
         planner.submit(_obs(), 'reset', points=[POINT])
         assert waiter.result(planner).chunk
         assert not planner.preempt()  # nothing in flight
+        planner.configure(ddim_steps=100)  # a step of about a second: the preempt lands inside it
         planner.submit(_obs())
         assert planner.preempt()      # a step is given up: no result
         assert waiter.result(planner) is None and not planner.busy
+        planner.configure(ddim_steps=10)
         pid = planner.pid
         planner.submit(_obs())
         os.kill(pid, signal.SIGKILL)

@@ -451,6 +451,12 @@ class PolicyNode(Node):
         self.stream_open = False
         if not self.ik_seen and self.count_publishers(self.cfg.ik_status_topic) > 0:
             self.ik_seen = True
+        if self.planner.epoch != self._planner_epoch:  # the policy's state died with its process
+            self._planner_epoch = self.planner.epoch
+            self._warn('the planner process died and was replaced' + (
+                ': the episode restarts from the measured pose' if self.episode_active else ''), key='planner')
+            if self.episode_active:
+                self.restart_reason = self.restart_reason or 'the planner process was restarted'
         if not self.episode_active:
             self._collect_plan()
             if self._inputs_ready() and self.status.state == 'waiting_for_inputs':
@@ -471,11 +477,6 @@ class PolicyNode(Node):
             self.get_logger().info(f'{self.status.state} is over: resuming')
             self.status.clear('hold')
             self.status.state = 'running'
-        if self.planner.epoch != self._planner_epoch:  # the policy's state died with its process
-            self._planner_epoch = self.planner.epoch
-            self._warn('the planner process died and was replaced: the episode restarts from the measured pose',
-                       key='planner')
-            self.restart_reason = self.restart_reason or 'the planner process was restarted'
         if self.restart_reason:
             self._start_episode(self.restart_reason)
         self._collect_plan()

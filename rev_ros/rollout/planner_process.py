@@ -83,6 +83,8 @@ class PlannerProcess:
         req = PlanRequest(kind, obs, None if points is None else list(points), seq, self.generation, new, t)
         with self._lock:
             self.busy = True
+            if kind == 'reset':
+                self.done = False  # as the controller's reset makes it (also when this request fails)
             self._next_id += 1
             self._inflight = (self._next_id, req)
             conn = self._conn
