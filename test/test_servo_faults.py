@@ -167,6 +167,25 @@ def test_gripper_ramp_is_rate_limited_after_every_discontinuity():
     assert openings[-1] == pytest.approx(0.0)
 
 
+def test_gripper_hold_stops_the_ramp_where_it_is_until_released_or_a_new_goal():
+    """ik_node holds the gripper while its target streamer is gone (a killed policy_node must not
+    go on closing the fingers on an object and push the arm after it is at rest)."""
+    ramp = GripperRamp(DT)
+    ramp.reset(0.08)
+    ramp.set_goal(0.0)
+    for _ in range(50):
+        ramp.update()
+    halfway = ramp.opening
+    assert 0.0 < halfway < 0.08
+    ramp.hold(True)
+    assert [ramp.update() for _ in range(100)] == [halfway] * 100
+    ramp.hold(False)  # targets resumed: on towards the goal kept
+    assert ramp.update() == pytest.approx(halfway - robot.GRIPPER_MAX_SPEED_M_S * DT)
+    ramp.hold(True)
+    ramp.set_goal(0.08)  # a new gripper command is a new intent: it moves again
+    assert ramp.update() > halfway - robot.GRIPPER_MAX_SPEED_M_S * DT
+
+
 def test_gripper_speed_matches_the_urdf_fingers():
     import xml.etree.ElementTree as ET
     root = ET.parse(robot.urdf_path()).getroot()
@@ -192,7 +211,9 @@ def test_a_lost_target_publisher_brakes_at_once_and_a_new_target_resumes(kin):
     for k in range(120):  # a fast move: 20 cm in 0.6 s, targets every cycle
         p = start + np.array([0.0, 0.2, 0.0]) * min(1.0, k / 120)
         assert servo.set_target(p, quat, t).accepted
-        qs.append(servo.update(t).q)
+        cmd = servo.update(t)
+        qs.append(cmd.q)
+        qs_were_lost = cmd.source_lost
         t += DT
     assert np.max(np.abs(servo.generator.qd)) > 0.1
     servo.source_lost('target publisher gone (test)')
@@ -209,5 +230,7 @@ def test_a_lost_target_publisher_brakes_at_once_and_a_new_target_resumes(kin):
     assert_within_limits(np.array(qs), kin.lower, kin.upper)
     held = servo.update(t)
     assert held.status == STATUS_HOLDING and "target publisher gone" in held.status_message
+    assert held.source_lost and not qs_were_lost
     assert servo.set_target(start, quat, t).accepted
-    assert servo.update(t + DT).status == STATUS_OK
+    resumed = servo.update(t + DT)
+    assert resumed.status == STATUS_OK and not resumed.source_lost

@@ -29,6 +29,7 @@ class GripperRamp:
         self.step = float(max_speed_m_s) * float(dt)
         self.opening = None  # None until reset (the first measured opening)
         self.goal = None
+        self.held = False  # True: the opening stays where it is until hold(False) or a new goal
 
     def reset(self, opening_m: float) -> None:
         """Start at a measured opening (m, clipped to 0 .. 0.08); hold it, or ramp towards a goal
@@ -40,10 +41,18 @@ class GripperRamp:
     def set_goal(self, opening_m: float) -> None:
         """New commanded opening (m, already validated); reached at max_speed."""
         self.goal = float(np.clip(opening_m, robot.GRIPPER_MIN_M, robot.GRIPPER_MAX_M))
+        self.held = False
+
+    def hold(self, held: bool) -> None:
+        """Stop the ramp where it is (True) or let it go on towards the goal (False); a new goal
+        (set_goal) also lets it go on."""
+        self.held = bool(held)
 
     def update(self) -> float:
         """Advance one cycle; the opening to command, m (0.0 before any reset / goal)."""
         if self.opening is None:
             return 0.0
+        if self.held:
+            return self.opening
         self.opening += float(np.clip(self.goal - self.opening, -self.step, self.step))
         return self.opening

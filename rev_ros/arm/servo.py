@@ -125,6 +125,8 @@ class ServoCommand:
         qdd: (6,) joint accelerations, rad/s^2.
         status: one of STATUSES.
         status_message: human-readable detail.
+        source_lost: True from source_lost() until the next accepted target (the target
+            streamer is gone: braking, then holding); ik_node stops the gripper too.
     """
 
     q: np.ndarray
@@ -132,6 +134,7 @@ class ServoCommand:
     qdd: np.ndarray
     status: str
     status_message: str = ''
+    source_lost: bool = False
 
 
 def _as_float(value) -> float:
@@ -336,7 +339,7 @@ class ArmServo:
         if self.resyncing and self.generator.at_rest and np.allclose(q, self.q_goal, atol=1e-6):
             self.resyncing = False
         status, message = self._cycle_status(stale, now_s)
-        return ServoCommand(q, qd, qdd, status, message)
+        return ServoCommand(q, qd, qdd, status, message, source_lost=self._source_lost is not None)
 
     def _cycle_status(self, stale: bool, now_s: float):
         """Status of this cycle: tracking status, else braking, else a recent rejection, else holding."""

@@ -117,6 +117,7 @@ class IkNode(Node):
         self.servo = ArmServo(self.cfg.servo_config())
         watch_parameters(self, lambda: self.cfg, self._apply_config, _check_config)
         self.gripper = GripperRamp(1.0 / self.cfg.rate_hz)  # starts at the first measured opening
+        self._source_was_lost = False
         self.q_measured = None
         self.target_position = None  # (3,) last accepted target, m
         self._last_warn = {}
@@ -254,6 +255,9 @@ class IkNode(Node):
             return
         now = self._now()
         cmd = self.servo.update(now)
+        if cmd.source_lost != self._source_was_lost:  # a streamer gone stops the fingers with the arm,
+            self.gripper.hold(cmd.source_lost)  # until targets resume or a new gripper command arrives
+            self._source_was_lost = cmd.source_lost
         positions = np.append(cmd.q, self.gripper.update())
         self.cmd_pub.publish(build_joint_state(COMMAND_NAMES, positions,
                                                stamp=self.get_clock().now().to_msg()))
