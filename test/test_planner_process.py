@@ -85,6 +85,15 @@ def test_process_plans_exactly_what_the_thread_plans():
         assert ks_a == ks_b
 
 
+def test_warm_up_loads_the_time_scaler_before_the_first_request():
+    """Loaded on the first time-scaled segment, the kinematics model made that step ~150 ms slow
+    (policy_node's stream ran dry once per node start)."""
+    cold, _ = build_controller(PolicySpec(CKPT, warm_up=False))
+    warm, _ = build_controller(PolicySpec(CKPT))
+    assert cold._kin is None
+    assert warm._kin is not None and warm._max_qd is not None
+
+
 def test_preempt_kill_and_restart():
     waiter = _Waiter()
     planner = PlannerProcess(PolicySpec(CKPT, warm_up=False), on_result=waiter.event.set)

@@ -8,8 +8,10 @@ the one before, so every one is a *new* point), `--per-episode` per episode (the
 * publish -> the first rev/anchors containing the point (within 1 mm),
 * publish -> the first rev/target_pose of the new plan (the target after the splice target,
   whose pose is the new plan's anchor 0),
-* the longest gap between two rev/target_pose messages while the point is active, by arrival
-  here and by their header stamps (the policy_node side),
+* the longest gap between two rev/target_pose messages while the point is active, three ways:
+  by their reception in this process's middleware (DDS `received_timestamp`: the stream as any
+  subscriber gets it), by arrival in this process's Python callback (adds the probe's own
+  executor delay) and by their header stamps (the policy_node side),
 * the executed closest approach (end_pose of the sim bridge) before the next point, which is
   published `--settle` s after the policy reports the point passed (its anchor target
   streamed); the commanded closest approach and the rev/ik_status words are kept per point,
@@ -73,6 +75,7 @@ class _Probe:
         self.targets, self.anchors, self.tcp = [], [], []
         self.ik = []  # (arrival time, rev/ik_status message, its status code)
         self.target_stamps = []  # header stamps of the targets (policy_node's clock at publishing)
+        self.target_received = []  # when this process's middleware received them (system clock, s)
         self.policy, self.task = {}, {}
         self._values = status_values
         n = self.node
@@ -88,10 +91,12 @@ class _Probe:
         self.sim_reset = n.create_client(Trigger, topics.SIM_RESET)
         self.policy_reset = n.create_client(Trigger, topics.POLICY_RESET)
 
-    def _on_target(self, m):
+    def _on_target(self, m, info):
         p = m.pose.position
         self.targets.append((time.monotonic(), np.array([p.x, p.y, p.z])))
         self.target_stamps.append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec)
+        received = info.get('received_timestamp') if isinstance(info, dict) else None
+        self.target_received.append(1e-9 * received if received else np.nan)
 
     def _on_anchors(self, m):
         self.anchors.append((time.monotonic(), np.array([[q.pose.position.x, q.pose.position.y, q.pose.position.z]
@@ -146,6 +151,9 @@ def _measure_point(probe, point, t_pub, t_end) -> dict:
     targets = [probe.targets[n] for n in window]
     stamps = np.array([probe.target_stamps[n] for n in window])
     out['max_stamp_gap_ms'] = float(1000 * np.max(np.diff(stamps))) if len(stamps) > 1 else None
+    received = np.array([probe.target_received[n] for n in window])
+    out['max_received_gap_ms'] = (float(1000 * np.max(np.diff(received)))
+                                  if len(received) > 1 and np.all(np.isfinite(received)) else None)
     if anchors:
         t_a, a = anchors[0]
         out['anchors_ms'] = 1000 * (t_a - t_pub)
@@ -166,6 +174,11 @@ def _measure_point(probe, point, t_pub, t_end) -> dict:
     return out
 
 
+def _dry_ticks(probe) -> int:
+    """policy_node's count of stream ticks with no target queued while a plan was coming."""
+    return int(probe.policy.get('dry_ticks', 0) or 0)
+
+
 def _passed(probe) -> bool:
     return 'True' in str(probe.policy.get('passed', ''))
 
@@ -176,21 +189,26 @@ def _summary(rows, load) -> dict:
         return float(np.percentile(vals, q)) if vals else None
     closest = np.array([r['closest_cm'] for r in rows if r['closest_cm'] is not None])
     gaps = [r['max_gap_ms'] for r in rows if r['max_gap_ms'] is not None]
+    received = [r['max_received_gap_ms'] for r in rows if r.get('max_received_gap_ms') is not None]
     return {
         'points': len(rows),
         'anchors_ms': {'median': pct('anchors_ms', 50), 'p95': pct('anchors_ms', 95), 'max': pct('anchors_ms', 100),
                        'missing': sum(r['anchors_ms'] is None for r in rows)},
         'first_target_ms': {'median': pct('first_target_ms', 50), 'p95': pct('first_target_ms', 95),
                             'max': pct('first_target_ms', 100)},
-        'longest_target_gap_ms': max(gaps) if gaps else None,
-        'target_gap_p95_of_point_maxima_ms': pct('max_gap_ms', 95),
+        'longest_target_gap_received_ms': max(received) if received else None,
+        'target_received_gap_p95_of_point_maxima_ms': pct('max_received_gap_ms', 95),
+        'longest_target_gap_arrival_ms': max(gaps) if gaps else None,
+        'target_arrival_gap_p95_of_point_maxima_ms': pct('max_gap_ms', 95),
         'longest_target_gap_by_stamp_ms': max((r['max_stamp_gap_ms'] for r in rows if r['max_stamp_gap_ms']), default=None),
         'target_stamp_gap_p95_of_point_maxima_ms': pct('max_stamp_gap_ms', 95),
         'executed_within_5cm': float(np.mean(closest <= 5.0)) if len(closest) else None,
         'executed_within_1cm': float(np.mean(closest <= 1.0)) if len(closest) else None,
         'closest_cm_median': float(np.median(closest)) if len(closest) else None,
         'closest_cm_max': float(np.max(closest)) if len(closest) else None,
-        'stale_target_stops': sum(r['stale_stops'] for r in rows), 'load_average': load,
+        'stale_target_stops': sum(r['stale_stops'] for r in rows),
+        'dry_ticks': sum(r.get('dry_ticks', 0) for r in rows),
+        'points_with_dry_ticks': sum(r.get('dry_ticks', 0) > 0 for r in rows), 'load_average': load,
     }
 
 
@@ -230,12 +248,13 @@ def run(args) -> int:
                         _spin(executor, 0.5)
                     _call(executor, probe.policy_reset)
                     _spin(executor, 1.0)
-                t_pub = time.monotonic()
+                t_pub, dry_before = time.monotonic(), _dry_ticks(probe)
                 probe.point_pub.publish(make_point_stamped(point))
                 _spin(executor, 0.3)
                 _spin(executor, until=lambda: _passed(probe), timeout=args.point_timeout)
                 _spin(executor, args.settle)
                 rows.append(_measure_point(probe, point, t_pub, time.monotonic()))
+                rows[-1]['dry_ticks'] = _dry_ticks(probe) - dry_before
                 r = rows[-1]
                 print(f'[bench referring] {n + 1}/{len(points)}: anchors {r["anchors_ms"]} ms, first target '
                       f'{r["first_target_ms"]} ms, gap {r["max_gap_ms"]} ms, closest {r["closest_cm"]} cm', flush=True)

@@ -28,6 +28,7 @@ position and velocity). Bursts are coalesced: the latest list wins, at most one 
 for the next rev/reset.
 """
 import functools
+import sys
 import threading
 import time
 from collections import deque
@@ -79,6 +80,7 @@ IK_STATUS_FRESH_S = 1.5  # a 'resyncing' status older than this no longer holds 
 # until the command comes back near it, so streaming on at once left both waiting for the other.
 JUMP_HOLD_S = 1.0
 PATH_BYTES_PER_POSE = 256  # a serialised PoseStamped is ~80 bytes plus its frame_id
+SWITCH_INTERVAL_S = 0.001  # sys.setswitchinterval of the node process (see main)
 
 
 class PolicyNode(Node):
@@ -496,7 +498,8 @@ class PolicyNode(Node):
 
     def _stream_tick(self):
         """Stream thread, at the control rate: publish the next target while the stream is open
-        (before the first plan of an episode: a target at the measured pose)."""
+        (before the first plan of an episode: a target at the measured pose), then keep the
+        queue fed (_feed)."""
         with self.lock:
             if not self.stream_open or not self.episode_active:
                 return
@@ -509,9 +512,18 @@ class PolicyNode(Node):
             elif self.planner.busy and not self._streaming:
                 target = self._hold_target()  # the first plan is coming: hold where the arm is
             else:
-                self.dry_ticks += self.planner.busy
-                return
-        self._publish_target(target)
+                self.dry_ticks += int(self.planner.busy)
+        if target is not None:
+            self._publish_target(target)
+        self._feed()
+
+    def _feed(self):
+        """Stream thread, after publishing: collect a finished plan and ask for the next step
+        once the queue is down to the lookahead, without waiting for the executor (behind a
+        flood of joint states it is late, and the queue ran dry meanwhile)."""
+        with self.lock:
+            if self.stream_open and self.episode_active and len(self.stream) <= self._lookahead():
+                self._replan_now(collect=True)
 
     def _on_stream_error(self, err):
         self.get_logger().error(f'target stream: {err!r}', throttle_duration_sec=1.0)
@@ -679,7 +691,7 @@ class PolicyNode(Node):
             'referring_points': '' if not points else points,
             'ks': '' if not self.ks else ['-' if k is None else k for k in self.ks],
             'passed': '' if not self.passed else self.passed,
-            'queued_targets': len(self.stream), 'checkpoint': self.checkpoint,
+            'queued_targets': len(self.stream), 'dry_ticks': self.dry_ticks, 'checkpoint': self.checkpoint,
             'hint': self.status.note, 'warnings': '; '.join(self.status.active().values()),
         }
         self.status_pub.publish(make_status(NAME, self.status.level(), self.status.message(), values))
@@ -699,6 +711,9 @@ class PolicyNode(Node):
 
 def main(args=None):
     """Entry point of `ros2 run rev_ros policy_node` (exit code 1 when the checkpoint is unusable)."""
+    # the stream thread waits for the interpreter lock at most this long when it wakes (Python's
+    # default is 5 ms, and the executor thread holds it through a flood of joint states)
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
     return run_node(NAME, __doc__, PolicyNodeConfig(), PolicyNode, args)
 
 

@@ -214,6 +214,16 @@ class PolicyController:
         self.added_steps = getattr(self, 'added_steps', 0) + len(scaled) - len(chunk)
         return scaled
 
+    def warm_up(self) -> None:
+        """Load now what the first time-scaled segment needs (the kinematics model and the time
+        scaler): loaded there, it made that planning step about 150 ms slower than the others,
+        and policy_node's target stream ran dry once in the first episode."""
+        if self.cfg.time_scale_referring:
+            import importlib
+            from rev_ros.arm import robot
+            importlib.import_module('rev_ros.rollout.time_scaling')
+            self._joint_model(robot.HOME_Q)
+
     def _joint_model(self, q6):
         """(J^+ (6, 6), allowed joint speeds (6,)) at joints q6, or (None, None) without q6."""
         if q6 is None or not np.all(np.isfinite(q6)):

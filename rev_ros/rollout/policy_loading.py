@@ -97,6 +97,8 @@ def build_controller(spec: PolicySpec, policy=None) -> tuple:
     policy = policy if policy is not None else load_policy(spec)
     policy.retarget_m = spec.retarget_m
     info = describe(policy)
+    controller = PolicyController(policy, spec.controller)
     if spec.warm_up:
         warm_up(policy, info)
-    return PolicyController(policy, spec.controller), info
+        controller.warm_up()
+    return controller, info
