@@ -1,27 +1,59 @@
-"""The kill -9 rest time is timed by the simulated clock: a simulator starved of the CPU (its
-states arrive late, in wall time) is not an arm still moving."""
+"""The kill -9 rest time is timed by the simulated clock (a simulator starved of the CPU, its
+states arriving late in wall time, is not an arm still moving) and from the measured positions
+averaged over REST_WINDOW_S (contact chatter in the reported velocities is not motion; a slow
+creep is)."""
 import numpy as np
 
-from rev_ros.bench._fault_scenarios import REST_SPEED_RAD_S, _rest_time
+from rev_ros.bench._fault_scenarios import REST_SPEED_RAD_S, REST_WINDOW_S, _rest_time, windowed_speed
+
+DT = 0.005  # the sim's joint states, 200 Hz
 
 
-def _states(wall, speeds):
-    return [(t, np.zeros(6), np.full(6, v), 0.0) for t, v in zip(wall, speeds)]
+def _states(wall, q, qd=None):
+    qd = np.zeros((len(wall), 6)) if qd is None else qd
+    return [(t, np.asarray(p, float), np.asarray(v, float), 0.0) for t, p, v in zip(wall, q, qd)]
+
+
+def _braking_then_still(n=200, stop_at=0.2, speed=0.5):
+    stamps = DT * np.arange(n)
+    q = np.zeros((n, 6))
+    q[:, 3] = speed * np.minimum(stamps, stop_at)
+    return stamps, q
 
 
 def test_rest_counts_simulated_seconds_not_a_stall_of_the_simulator():
-    speeds = [0.5, 0.5, 0.3, 0.1, 0.0, 0.0, 0.0]
-    stamps = [0.0, 0.005, 0.010, 0.015, 0.020, 0.025, 0.030]
-    wall = [0.0, 0.005, 0.010, 1.000, 1.005, 1.010, 1.015]  # the sim stalled 1 s after the kill
-    assert abs(_rest_time(_states(wall, speeds), stamps, t_kill=0.005) - 0.010) < 1e-9
+    stamps, q = _braking_then_still()
+    wall = stamps + np.where(stamps > 0.15, 1.0, 0.0)  # the sim stalled 1 s after the kill
+    rest = _rest_time(_states(wall, q), stamps, t_kill=0.1)
+    # motion ends at 0.2 s; the centred window sees it for at most half a window longer
+    assert 0.1 - 1e-9 <= rest <= 0.1 + 0.5 * REST_WINDOW_S + 1e-9
 
 
 def test_rest_is_none_while_the_arm_still_moves_and_zero_when_it_never_did():
-    stamps = [0.0, 0.1, 0.2, 0.3]
-    moving = _states(stamps, [0.5, 0.5, 0.5, 2 * REST_SPEED_RAD_S])
-    assert _rest_time(moving, stamps, t_kill=0.05) is None
-    still = _states(stamps, [0.0] * 4)
-    assert _rest_time(still, stamps, t_kill=0.05) == 0.0
+    stamps, q = _braking_then_still(stop_at=10.0)  # still moving at the end of the record
+    assert _rest_time(_states(stamps, q), stamps, t_kill=0.05) is None
+    still = np.zeros((200, 6))
+    assert _rest_time(_states(stamps, still), stamps, t_kill=0.05) == 0.0
+
+
+def test_a_slow_creep_is_motion():
+    stamps = DT * np.arange(400)
+    q = np.zeros((400, 6))
+    q[:, 3] = 1.5 * REST_SPEED_RAD_S * stamps  # 0.03 rad/s, never stops
+    assert _rest_time(_states(stamps, q), stamps, t_kill=0.1) is None
+
+
+def test_contact_chatter_in_the_velocities_is_not_motion():
+    """A gripper squeezing a cube: the reported joint4 velocity jumps by +-0.06 rad/s (3x the
+    rest threshold) while the position dithers by 0.1 mrad: the arm is at rest."""
+    rng = np.random.default_rng(0)
+    stamps = DT * np.arange(400)
+    q = np.zeros((400, 6))
+    q[:, 3] = 1e-4 * rng.choice([-1.0, 1.0], size=400)
+    qd = np.zeros((400, 6))
+    qd[:, 3] = 0.06 * rng.choice([-1.0, 1.0], size=400)
+    assert _rest_time(_states(stamps, q, qd), stamps, t_kill=0.1) == 0.0
+    assert np.max(windowed_speed(q, stamps)) < 0.25 * REST_SPEED_RAD_S
 
 
 def test_command_rest_is_timed_by_the_commands_own_stamps():
@@ -34,3 +66,14 @@ def test_command_rest_is_timed_by_the_commands_own_stamps():
     assert abs(_command_rest_time(commands, stamps, t_kill_wall=10.004) - 0.011) < 1e-9
     assert _command_rest_time(commands, stamps, t_kill_wall=10.016) == 0.0
     assert _command_rest_time(commands, stamps, t_kill_wall=11.0) is None
+
+
+def test_samples_before_a_sim_reset_are_another_clock():
+    """/sim/reset restarts the simulated clock: the stamps go back, and the rest time is taken
+    on the clock running at the kill (the old samples would otherwise sit inside its windows)."""
+    old_stamps, old_q = _braking_then_still(stop_at=10.0)  # moving fast until the reset
+    stamps, q = _braking_then_still()
+    wall = np.r_[old_stamps, old_stamps[-1] + 0.1 + stamps]
+    rest = _rest_time(_states(wall, np.r_[old_q + 5.0, q]), list(np.r_[old_stamps + 3.0, stamps]),
+                      t_kill=wall[len(old_stamps)] + 0.1)
+    assert 0.1 - 1e-9 <= rest <= 0.1 + 0.5 * REST_WINDOW_S + 1e-9

@@ -297,12 +297,45 @@ VICTIMS = ('target_source', 'target_process', 'ik_node', 'sim_bridge_node')
 LIVELINESS_PROOF_TIMEOUT_S = 1.0
 DISCONTINUITIES = VICTIMS + ('sim_reset',)  # sim_reset: /sim/reset teleports the arm while ik_node holds
 REST_SPEED_RAD_S = 0.02
+REST_WINDOW_S = 0.1  # the arm's speed for 'at rest' is averaged over this (s of simulated time)
 SIM_CLOCK = ('publish_clock:=true',)  # joint states stamped in simulated time: rest is timed by the physics
 
 
+def windowed_speed(q, stamps, window_s: float = REST_WINDOW_S) -> np.ndarray:
+    """Largest joint speed at each sample, averaged over a window centred on it, rad/s.
+
+    Args:
+        q: (N, 6) measured joint positions, rad.
+        stamps: (N,) their stamps, s, non-decreasing.
+        window_s: the window, s (clipped at both ends of the record).
+
+    Returns:
+        (N,) max over joints of |q(t + w/2) - q(t - w/2)| / w at the samples nearest those times.
+    """
+    q, st = np.asarray(q, float).reshape(-1, 6), np.asarray(stamps, float)
+    lo = np.clip(np.searchsorted(st, st - 0.5 * window_s, side="left"), 0, len(st) - 1)
+    hi = np.clip(np.searchsorted(st, st + 0.5 * window_s, side='right') - 1, 0, len(st) - 1)
+    span = st[hi] - st[lo]
+    with np.errstate(invalid='ignore', divide='ignore'):
+        speed = np.max(np.abs(q[hi] - q[lo]), axis=1) / span
+    return np.where(span > 0, speed, 0.0)
+
+
+def _clock_epoch(stamps, received, t_kill: float) -> tuple:
+    """(first, last + 1) indices of the samples on the simulated clock running at t_kill: the
+    sim's clock starts again at every /sim/reset, so the stamps go back there."""
+    starts = np.flatnonzero(np.diff(stamps) < 0) + 1
+    first = max((int(j) for j in starts if received[j] <= t_kill), default=0)
+    return first, min((int(j) for j in starts if j > first), default=len(stamps))
+
+
 def _rest_time(states, stamps, t_kill: float):
-    """Simulated seconds from t_kill until the arm is at rest for good (all |qd| below
-    REST_SPEED_RAD_S from then on); None when it never is.
+    """Simulated seconds from t_kill until the arm is at rest for good (every joint's speed,
+    averaged over REST_WINDOW_S, below REST_SPEED_RAD_S from then on); None when it never is.
+
+    The speed comes from the measured positions, not from the velocities the simulator
+    reports: with the fingers squeezing a cube those chatter (joint4 up to 0.06 rad/s in a
+    failed CI run, 2026-12-18) while the wrist wandered 4 mrad in 2.3 s.
 
     Args:
         states: driver.rec.states, (receive time s, q, qd, gripper) each.
@@ -310,12 +343,21 @@ def _rest_time(states, stamps, t_kill: float):
             simulator starved of the CPU for a while on a loaded machine does not count as motion.
         t_kill: receive-clock time of the kill, s.
     """
-    after = [(stamp, qd) for (t, _q, qd, _g), stamp in zip(states, stamps) if t > t_kill]
-    before = [stamp for (t, *_), stamp in zip(states, stamps) if t <= t_kill]
-    moving = [stamp for stamp, qd in after if np.max(np.abs(qd)) >= REST_SPEED_RAD_S]
-    if not after or not before or (moving and moving[-1] == after[-1][0]):
+    if not states:
         return None
-    return float(max((moving[-1] if moving else before[-1]) - before[-1], 0.0))
+    received = np.array([t for t, *_ in states], float)
+    st = np.asarray(stamps, float)
+    first, last = _clock_epoch(st, received, t_kill)
+    received, st = received[first:last], st[first:last]
+    speed = windowed_speed([q for _t, q, _qd, _g in states[first:last]], st)
+    after, before = received > t_kill, received <= t_kill
+    if not after.any() or not before.any():
+        return None
+    moving = np.flatnonzero(after & (speed >= REST_SPEED_RAD_S))
+    if len(moving) and moving[-1] == len(st) - 1:
+        return None
+    kill_stamp = st[before][-1]
+    return float(max((st[moving[-1]] if len(moving) else kill_stamp) - kill_stamp, 0.0))
 
 
 def _command_rest_time(commands, stamps, t_kill_wall: float, rate_hz: float = RATE_HZ):
