@@ -104,17 +104,22 @@ class User(FakeRobot):
 
 
 @pytest.fixture(scope='module')
-def user():
+def user(tmp_path_factory):
+    # the node's output goes to a file: an unread pipe fills up (64 KiB) over the module's tests
+    # and then blocks every write, the planner's "starting a new one" line of test_10 included
+    log = open(tmp_path_factory.mktemp('policy_node') / 'policy_node.log', 'w')
     proc = subprocess.Popen([sys.executable, '-m', 'rev_ros.nodes.policy_node', '--ros-args',
                              '--params-file', str(config_path('nodes', 'policy_node.yaml')),
                              '-p', f'checkpoint:={CHECKPOINT}'],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                            stdout=log, stderr=subprocess.STDOUT, text=True)
+    proc.log_path = log.name
     rclpy.init()
     fake = User()
     yield proc, fake
     fake.node.destroy_node()
     rclpy.try_shutdown()
     stop_processes(proc)
+    log.close()
 
 
 def _values(fake):
@@ -344,7 +349,7 @@ def test_10_a_killed_planner_process_is_replaced_and_steering_goes_on(user):
     t_kill = time.monotonic()
     # the status says so once the new child is up (the episode restarts from the measured pose)
     assert fake.spin_until(lambda: fake.status_after(t_kill, 'planner process died and was replaced'), 60.0), \
-        [st[1] for st in fake.statuses[-5:]]
+        ([st[1] for st in fake.statuses[-5:]], open(proc.log_path).read()[-3000:])
     assert len(_planner_children(proc.pid)) == 1 and _planner_children(proc.pid) != children
     assert proc.poll() is None
     point = np.array([0.22, -0.08, 0.25])  # far from test_9's point: a new one, not a moved one

@@ -66,6 +66,9 @@ class PlannerProcess:
         self.busy, self.generation, self.epoch, self.done = False, 0, 0, False
         self.info = None
         self._lock = threading.Lock()
+        # a send and the close of its connection never overlap: a close in the middle of a send
+        # could free the descriptor for the next child's socket while the send still writes to it
+        self._send_lock = threading.Lock()
         self._results = []
         self._settings = {}          # settings not yet sent
         self._sent_settings = {}     # every setting sent so far (a new child gets them all)
@@ -92,22 +95,28 @@ class PlannerProcess:
         if conn is None:  # a child is being started: the request fails once it is up (_replace_dead_child)
             return
         try:
-            if settings:
-                conn.send(('settings', settings))
-                self._sent_settings.update(settings)
-            conn.send(('plan', self._next_id, req))
+            with self._send_lock:
+                if conn is not self._conn:  # closed since: the request fails with the dead child
+                    raise OSError('the planner connection was closed')
+                if settings:
+                    conn.send(('settings', settings))
+                    self._sent_settings.update(settings)
+                conn.send(('plan', self._next_id, req))
         except (OSError, ValueError):  # the child just died: the reader reports it and starts a new one
             self._settings = {**settings, **self._settings}
 
     def preempt(self) -> bool:
         """Give up the running request if it is a 'step' (True if one was asked to stop)."""
         inflight = self._inflight
-        if inflight is None or inflight[1].kind != 'step' or self._abort_w is None:
+        if inflight is None or inflight[1].kind != 'step':
             return False
-        try:
-            os.write(self._abort_w, ID.pack(inflight[0]))
-        except OSError:
-            return False
+        with self._send_lock:
+            if self._abort_w is None:
+                return False
+            try:
+                os.write(self._abort_w, ID.pack(inflight[0]))
+            except OSError:
+                return False
         return True
 
     def configure(self, **attrs) -> None:
@@ -142,7 +151,8 @@ class PlannerProcess:
         proc, conn = self._proc, self._conn
         if conn is not None:
             try:
-                conn.send(None)
+                with self._send_lock:
+                    conn.send(None)
             except (OSError, ValueError):
                 pass
         if proc is not None:
@@ -194,11 +204,12 @@ class PlannerProcess:
         return reply[1]
 
     def _close(self) -> None:
-        conn, abort_w, self._conn, self._abort_w = self._conn, self._abort_w, None, None
-        if conn is not None:
-            conn.close()
-        if abort_w is not None:
-            os.close(abort_w)
+        with self._send_lock:  # the child is dead or told to stop: a send in progress fails fast
+            conn, abort_w, self._conn, self._abort_w = self._conn, self._abort_w, None, None
+            if conn is not None:
+                conn.close()
+            if abort_w is not None:
+                os.close(abort_w)
 
     def _read(self) -> None:
         """Reader thread: results and early anchors; a dead child is reported and replaced."""
