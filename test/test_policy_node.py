@@ -84,7 +84,12 @@ class FakeRobot:
         return False
 
     def status_after(self, t0, needle):
-        return any(t >= t0 and needle in message for t, message, _ in self.statuses)
+        """The status message or its `warnings` value (every warning of the last 5 s) said
+        `needle` after t0: the message shows only the newest warning, and the status topic keeps
+        one sample, so a warning followed within milliseconds by another may never be the
+        message a subscriber takes (test_10 of test_policy_node_referring.py failed so)."""
+        return any(t >= t0 and (needle in message or needle in str(v.get('warnings', '')))
+                   for t, message, v in self.statuses)
 
     def targets_since(self, t0):
         return sum(1 for t, _ in self.targets if t >= t0)
