@@ -7,10 +7,10 @@ The rest bound here is 1.0 s, not issue 11's 0.5 s, so that a test run beside ot
 2-core machine does not fail on a slow physics step. Since ik_node watches policy_node's DDS
 liveliness (target_liveliness_s; test_fault_kill.py proves that path with a 1 s stale timeout),
 11 of 12 runs gave 0.13-0.45 s; before it, 16 runs gave 0.15-0.77 s (6 at or above 0.5 s): the
-stale timeout (0.2 s) plus braking from a fast descent (README, kill -9 figures). Rest is timed
-from the measured positions averaged over 0.1 s (_rest_time): the reported velocities chatter
-while the fingers hold the cube, and three fresh-clone runs failed on that chatter alone
-(1.45-2.02 s with the wrist still within 4 mrad)."""
+stale timeout (0.2 s) plus braking from a fast descent (README, kill -9 figures). Rest is a
+standstill window (_rest_time: every joint within 5 mrad for 0.3 s): the reported velocities
+chatter while the fingers hold the cube, and fresh-clone runs failed on that chatter and on a
+3 mrad slip of the wrist (1.09-2.02 s "moving", the command at rest after 0.11-0.25 s)."""
 import pytest
 
 pytest.importorskip('rclpy')

@@ -297,28 +297,25 @@ VICTIMS = ('target_source', 'target_process', 'ik_node', 'sim_bridge_node')
 LIVELINESS_PROOF_TIMEOUT_S = 1.0
 DISCONTINUITIES = VICTIMS + ('sim_reset',)  # sim_reset: /sim/reset teleports the arm while ik_node holds
 REST_SPEED_RAD_S = 0.02
-REST_WINDOW_S = 0.1  # the arm's speed for 'at rest' is averaged over this (s of simulated time)
+REST_BAND_RAD = 0.005  # at rest: every joint within this of where it stopped (0.29 deg)
+REST_WINDOW_S = 0.3  # ... for at least this long (s of simulated time) to the end of the record (5 mrad in 0.3 s: 0.017 rad/s)
 SIM_CLOCK = ('publish_clock:=true',)  # joint states stamped in simulated time: rest is timed by the physics
 
 
-def windowed_speed(q, stamps, window_s: float = REST_WINDOW_S) -> np.ndarray:
-    """Largest joint speed at each sample, averaged over a window centred on it, rad/s.
+def standstill_start(q, window_rad: float = REST_BAND_RAD) -> int:
+    """Index of the first sample from which every joint stays within `window_rad` of where it
+    was then, to the end of the record (the position window of a safe operating stop).
 
     Args:
-        q: (N, 6) measured joint positions, rad.
-        stamps: (N,) their stamps, s, non-decreasing.
-        window_s: the window, s (clipped at both ends of the record).
-
-    Returns:
-        (N,) max over joints of |q(t + w/2) - q(t - w/2)| / w at the samples nearest those times.
+        q: (N, 6) measured joint positions, rad, N >= 1.
+        window_rad: the standstill window, rad.
     """
-    q, st = np.asarray(q, float).reshape(-1, 6), np.asarray(stamps, float)
-    lo = np.clip(np.searchsorted(st, st - 0.5 * window_s, side="left"), 0, len(st) - 1)
-    hi = np.clip(np.searchsorted(st, st + 0.5 * window_s, side='right') - 1, 0, len(st) - 1)
-    span = st[hi] - st[lo]
-    with np.errstate(invalid='ignore', divide='ignore'):
-        speed = np.max(np.abs(q[hi] - q[lo]), axis=1) / span
-    return np.where(span > 0, speed, 0.0)
+    q = np.asarray(q, float).reshape(-1, 6)
+    high = np.maximum.accumulate(q[::-1], axis=0)[::-1]
+    low = np.minimum.accumulate(q[::-1], axis=0)[::-1]
+    inside = np.all((high - q < window_rad) & (q - low < window_rad), axis=1)
+    outside = np.flatnonzero(~inside)
+    return int(outside[-1] + 1) if len(outside) else 0
 
 
 def _clock_epoch(stamps, received, t_kill: float) -> tuple:
@@ -330,12 +327,14 @@ def _clock_epoch(stamps, received, t_kill: float) -> tuple:
 
 
 def _rest_time(states, stamps, t_kill: float):
-    """Simulated seconds from t_kill until the arm is at rest for good (every joint's speed,
-    averaged over REST_WINDOW_S, below REST_SPEED_RAD_S from then on); None when it never is.
+    """Simulated seconds from t_kill until the arm is at rest for good: every joint stays within
+    REST_BAND_RAD of where it was then, for at least REST_WINDOW_S to the end of the record;
+    None when it is not.
 
-    The speed comes from the measured positions, not from the velocities the simulator
-    reports: with the fingers squeezing a cube those chatter (joint4 up to 0.06 rad/s in a
-    failed CI run, 2026-12-18) while the wrist wandered 4 mrad in 2.3 s.
+    Rest is a position window (as a safe operating stop monitors it), not a speed: with the
+    fingers holding a cube the velocities the simulator reports chatter (joint4 up to 0.06 rad/s
+    in a failed CI run, 2026-12-18), and the wrist slipped 3 mrad at 0.04 rad/s 0.9 s after the
+    kill in another, while ik_node's command had been at rest for 0.7 s.
 
     Args:
         states: driver.rec.states, (receive time s, q, qd, gripper) each.
@@ -349,15 +348,15 @@ def _rest_time(states, stamps, t_kill: float):
     st = np.asarray(stamps, float)
     first, last = _clock_epoch(st, received, t_kill)
     received, st = received[first:last], st[first:last]
-    speed = windowed_speed([q for _t, q, _qd, _g in states[first:last]], st)
-    after, before = received > t_kill, received <= t_kill
-    if not after.any() or not before.any():
+    q = np.array([q for _t, q, _qd, _g in states[first:last]], float).reshape(-1, 6)
+    before = np.flatnonzero(received <= t_kill)
+    if not len(before) or before[-1] == len(st) - 1:
         return None
-    moving = np.flatnonzero(after & (speed >= REST_SPEED_RAD_S))
-    if len(moving) and moving[-1] == len(st) - 1:
+    k0 = int(before[-1])
+    start = k0 + standstill_start(q[k0:])
+    if st[-1] - st[start] < REST_WINDOW_S:
         return None
-    kill_stamp = st[before][-1]
-    return float(max((st[moving[-1]] if len(moving) else kill_stamp) - kill_stamp, 0.0))
+    return float(max(st[start] - st[k0], 0.0))
 
 
 def _command_rest_time(commands, stamps, t_kill_wall: float, rate_hz: float = RATE_HZ):
