@@ -1,5 +1,7 @@
 """PeriodicThread (policy_node's target stream): ticks on a grid, skips the slots a slow tick
 missed instead of bursting through them, survives an exception in a tick, stops on request."""
+import os
+import threading
 import time
 
 import pytest
@@ -53,3 +55,51 @@ def test_stop_ends_the_thread_and_a_bad_period_is_refused():
     assert not thread.alive and thread.ticks >= 0
     with pytest.raises(ValueError):
         PeriodicThread(0.0, lambda: None)
+
+
+def _policy_of_tick_thread(priority):
+    """(scheduling text, the kernel's policy of the ticking thread) for a thread at `priority`."""
+    ids = []
+
+    def tick():
+        if not ids:
+            ids.append(threading.get_native_id())
+
+    thread = PeriodicThread(PERIOD, tick, priority=priority)
+    end = time.monotonic() + 5.0
+    while not ids and time.monotonic() < end:
+        time.sleep(PERIOD)
+    try:
+        return thread.scheduling, os.sched_getscheduler(ids[0])
+    finally:
+        thread.stop()
+
+
+@pytest.mark.skipif(not hasattr(os, 'sched_getscheduler'), reason='Linux scheduling calls')
+def test_priority_makes_the_thread_sched_fifo_or_says_why_not():
+    # as root (CI here) the kernel grants SCHED_FIFO; elsewhere the refusal is reported
+    scheduling, policy = _policy_of_tick_thread(10)
+    if scheduling == 'SCHED_FIFO 10':
+        assert policy == os.SCHED_FIFO
+    else:
+        assert 'refused' in scheduling and policy == os.SCHED_OTHER
+    scheduling, policy = _policy_of_tick_thread(0)
+    assert scheduling == 'normal' and policy == os.SCHED_OTHER
+    for bad in (-1, 100):
+        with pytest.raises(ValueError):
+            PeriodicThread(PERIOD, lambda: None, priority=bad)
+
+
+def test_a_refused_priority_leaves_the_thread_running_normally(monkeypatch):
+    def refuse(*_args):
+        raise PermissionError(1, 'Operation not permitted')
+
+    monkeypatch.setattr(os, 'sched_setscheduler', refuse, raising=False)
+    count = []
+    thread = PeriodicThread(PERIOD, lambda: count.append(1), priority=50)
+    end = time.monotonic() + 5.0
+    while len(count) < 3 and time.monotonic() < end:
+        time.sleep(PERIOD)
+    thread.stop()
+    assert len(count) >= 3
+    assert thread.scheduling == 'normal (SCHED_FIFO 50 refused: Operation not permitted)'

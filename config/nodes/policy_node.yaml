@@ -10,6 +10,7 @@ policy_node:
     method: rev               # rev | none | guided | dp_concat (rev_core.methods.load_method; start-up only)
     planner: process          # process: the policy plans in a child process (no shared interpreter lock with the 30 Hz stream) | thread
     control_rate_hz: 30.0
+    stream_priority: 0         # SCHED_FIFO priority (1-99) of the target stream thread; 0 = normal scheduling (start-up only)
     lookahead: 3               # targets left (100 ms) when the next segment is planned
     adaptive_lookahead: true   # plan earlier when recent planning steps were slower than that
     camera_timeout_s: 0.5

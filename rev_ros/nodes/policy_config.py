@@ -30,6 +30,10 @@ class PolicyNodeConfig:
             or 'thread' (on a worker thread of this process; they share Python's interpreter
             lock); read at start-up.
         control_rate_hz: rate of the streamed fine targets (the paper streams at 30 Hz).
+        stream_priority: SCHED_FIFO priority (1-99) of the thread that streams the targets, so
+            that it wakes on time on a loaded machine (rev_ros.rollout.periodic); refused
+            without the permission (root or an rtprio limit), then a warning and the normal
+            scheduler; 0 = the normal scheduler. Read at start-up.
         lookahead: plan the next segment when this many targets remain queued (may exceed one
             segment: a deeper queue rides out slow planning steps on a loaded machine).
         adaptive_lookahead: plan earlier when planning is slow: the next segment is planned
@@ -87,6 +91,7 @@ class PolicyNodeConfig:
     method: str = 'rev'
     planner: str = 'process'
     control_rate_hz: float = 30.0
+    stream_priority: int = 0
     lookahead: int = 3
     adaptive_lookahead: bool = True
     camera_timeout_s: float = 0.5
@@ -135,7 +140,7 @@ LIVE = ('ddim_steps', 'tpp_every', 'adaptive_lookahead', 'gripper_guard', 'inter
         'time_scale_referring', 'referring_max_speed_mps', 'referring_dwell', 'referring_max_stretch', 'lead_moving_points',
         'point_lead_s', 'frame_aliases',
         'extra_frames', 'extra_frame_poses', 'workspace_min', 'workspace_max', 'max_reach_m')
-RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1.0, 1000.0),
+RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1.0, 1000.0), 'stream_priority': (0, 99),
           'lookahead': (0, 100), 'camera_timeout_s': (0.01, 60.0), 'step_budget_ms': (1.0, 10000.0),
           'joint_state_timeout_s': (0.01, 60.0), 'arm_jump_m': (0.001, 10.0), 'retarget_m': (0.0, 1.0),
           'min_replan_interval_s': (0.0, 10.0), 'referring_max_speed_mps': (0.01, 2.0),

@@ -117,8 +117,10 @@ class PolicyNode(Node):
         watch_parameters(self, lambda: self.cfg, self._apply_config, check_config)
         self.timer = self.create_timer(1.0 / self.cfg.control_rate_hz, self._locked(self._on_timer))
         self.streamer = PeriodicThread(1.0 / self.cfg.control_rate_hz, self._stream_tick, name='policy_target_stream',
-                                       on_error=self._on_stream_error)
-        self.get_logger().info(f'checkpoint {self.checkpoint}, streaming at {self.cfg.control_rate_hz} Hz; '
+                                       on_error=self._on_stream_error, priority=self.cfg.stream_priority)
+        if self.cfg.stream_priority and not self.streamer.scheduling.startswith('SCHED_FIFO'):
+            self.get_logger().warning(f'target stream thread: {self.streamer.scheduling}')
+        self.get_logger().info(f'checkpoint {self.checkpoint}, streaming at {self.cfg.control_rate_hz} Hz ({self.streamer.scheduling}); '
                                f'{READY_HINT}' if not self.cfg.auto_start else f'checkpoint {self.checkpoint}')
 
     def _make_planner(self, policy=None):

@@ -8,7 +8,14 @@ interpreter lock (released by the executor every 5 ms) and for a core.
 
 Ticks are on a fixed grid (t0 + n * period); a tick that comes late is run at once and the
 ones missed meanwhile are skipped, never run in a burst.
+
+With `priority` > 0 the thread asks Linux for real-time scheduling (SCHED_FIFO at that
+priority, as ros2_control's controller manager does for its update loop): on a loaded machine
+it then gets a core as soon as it wakes instead of after the processes already running there.
+Without the permission (neither root nor an `rtprio` limit) it runs as before and says why in
+`scheduling`.
 """
+import os
 import threading
 import time
 
@@ -22,19 +29,39 @@ class PeriodicThread:
             (the thread goes on).
         name: the thread's name.
         on_error: called with the exception (default: ignore it).
+        priority: SCHED_FIFO priority of the thread, 1-99; 0 = the normal scheduler.
     """
 
-    def __init__(self, period_s: float, tick, name: str = 'periodic', on_error=None):
+    def __init__(self, period_s: float, tick, name: str = 'periodic', on_error=None, priority: int = 0):
         if not period_s > 0:
             raise ValueError(f'period_s must be > 0, got {period_s}')
+        if not 0 <= int(priority) <= 99:
+            raise ValueError(f'priority must be 0 (normal) or a SCHED_FIFO priority 1-99, got {priority}')
         self.period_s, self.tick, self.on_error = float(period_s), tick, on_error
+        self.priority = int(priority)
+        self.scheduling = 'normal'  # or 'SCHED_FIFO <priority>', or why that was refused
         self.ticks = 0
         self.late_ticks = 0  # ticks that started more than one period after their slot
         self._stop = threading.Event()
+        self._started = threading.Event()
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._thread.start()
+        self._started.wait(1.0)
+
+    def _set_scheduling(self) -> None:
+        """On the thread: SCHED_FIFO at `priority` when asked for and permitted."""
+        if self.priority and hasattr(os, 'sched_setscheduler'):
+            try:  # pid 0 is the calling thread on Linux
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.priority))
+                self.scheduling = f'SCHED_FIFO {self.priority}'
+            except OSError as err:
+                self.scheduling = f'normal (SCHED_FIFO {self.priority} refused: {err.strerror})'
+        elif self.priority:
+            self.scheduling = 'normal (no SCHED_FIFO on this platform)'
+        self._started.set()
 
     def _run(self) -> None:
+        self._set_scheduling()
         slot = time.monotonic()
         while not self._stop.wait(max(0.0, slot - time.monotonic())):
             now = time.monotonic()
