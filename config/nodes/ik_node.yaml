@@ -18,6 +18,7 @@ ik_node:
     resync_threshold_rad: 0.1             # holding and measured this far off -> restart there
     precise_timing: true                  # command cycle on its own deadline-driven thread
     spin_margin_s: 0.0005                 # busy-wait before each deadline, s
+    command_priority: 50                  # SCHED_FIFO priority 1-99 of the command loop thread (refused: a warning); 0 = normal scheduler; start-up only
     tracking_warn_m: 0.05                # status warns while the tcp is farther than this from the target, m
     liveliness_topic: rev/target_stream_alive  # std_msgs/Empty, never published: its publishers' DDS liveliness is watched
     target_liveliness_s: 0.15            # s; every watched target streamer gone this long (kill -9): brake at once; 0 = off

@@ -27,6 +27,7 @@ from rev_ros.arm.gripper import GripperRamp
 from rev_ros.arm.motion import MOTION_LIMITS_FILE
 from rev_msgs_py.params import declare_from_dataclass, watch_parameters
 from rev_ros.nodes.params import run_node
+from rev_ros.rollout.periodic import check_priority, set_fifo_scheduling
 from rev_ros.arm.servo import (REJECTED, STATUS_HOLDING, STATUS_OK, ArmServo, ServoConfig,
                            clamp_gripper)
 
@@ -38,7 +39,7 @@ WARN_THROTTLE_S = 1.0
 LIVE = ('target_timeout_s', 'workspace_min', 'workspace_max', 'reach_radius_m', 'resync_threshold_rad',
         'tracking_warn_m')
 RANGES = {'rate_hz': (10.0, 1000.0), 'status_rate_hz': (0.1, 100.0), 'target_timeout_s': (0.01, 10.0),
-          'reach_radius_m': (0.05, 2.0), 'resync_threshold_rad': (0.001, 3.2), 'spin_margin_s': (0.0, 0.01),
+          'reach_radius_m': (0.05, 2.0), 'resync_threshold_rad': (0.001, 3.2), 'spin_margin_s': (0.0, 0.01), 'command_priority': (0, 99),
           'tracking_warn_m': (0.001, 1.0), 'target_liveliness_s': (0.0, 10.0)}
 
 
@@ -67,6 +68,13 @@ class IkNodeConfig:
             (sleep, then a short spin for the last `spin_margin_s`) instead of an rclpy timer,
             whose period jitter in Python is several ms.
         spin_margin_s: busy-wait margin before each deadline, s.
+        command_priority: SCHED_FIFO priority (1-99) of the command loop's thread (with
+            precise_timing), 50 as ros2_control's controller manager runs its update loop; 0 =
+            the normal scheduler. On a loaded machine a normal thread falls behind (160-175
+            cycles a second instead of 200 at a load of 4-6 on 2 cores), and every trajectory,
+            braking included, stretches in time by as much (up to 1.34x while braking after a
+            kill -9 of policy_node). Refused (no root, no `rtprio` limit): a warning, and the loop
+            runs under the normal scheduler. Read at start-up.
         tracking_warn_m: the status warns while the measured tcp is farther than this from the
             last accepted target (the arm cannot follow the commanded path), m.
         liveliness_topic: std_msgs/Empty topic whose publishers' DDS liveliness is watched: a
@@ -94,6 +102,7 @@ class IkNodeConfig:
     resync_threshold_rad: float = 0.1
     precise_timing: bool = True
     spin_margin_s: float = 0.0005
+    command_priority: int = 50
     tracking_warn_m: float = 0.05
     liveliness_topic: str = topics.TARGET_STREAM_ALIVE
     target_liveliness_s: float = 0.15
@@ -134,12 +143,16 @@ class IkNode(Node):
         self._watch_target_liveliness()
         if self.cfg.precise_timing:
             self.loop = CommandLoop(self._locked_cycle, 1.0 / self.cfg.rate_hz, self.cfg.spin_margin_s,
-                                    alive=self.context.ok)
+                                    alive=self.context.ok, priority=self.cfg.command_priority)
+            scheduling = self.loop.scheduling
+            if self.cfg.command_priority and not scheduling.startswith('SCHED_FIFO'):
+                self.get_logger().warning(f'command loop thread: {scheduling}')
         else:
             self.timer = self.create_timer(1.0 / self.cfg.rate_hz, self._locked_cycle)
+            scheduling = 'rclpy timer'
         self.get_logger().info(
-            f'servoing {self.cfg.target_topic} -> {self.cfg.command_topic} at {self.cfg.rate_hz} Hz; '
-            f'waiting for {self.cfg.joint_states_topic}')
+            f'servoing {self.cfg.target_topic} -> {self.cfg.command_topic} at {self.cfg.rate_hz} Hz '
+            f'({scheduling}); waiting for {self.cfg.joint_states_topic}')
 
     def _apply_config(self, cfg) -> None:
         """A validated live change: the servo takes it at the next cycle."""
@@ -314,15 +327,23 @@ class CommandLoop:
     deviation well under a millisecond on an idle core; a cycle that overruns is followed by
     the next deadline on the original grid (no catch-up burst). The loop ends quietly when
     `alive()` turns False (the rclpy context was shut down under it); run_node stops it first.
+    `priority` > 0 asks for SCHED_FIFO on the thread (see set_fifo_scheduling); `scheduling`
+    says what it got.
     """
 
-    def __init__(self, cycle, period_s: float, margin_s: float, alive=lambda: True):
+    def __init__(self, cycle, period_s: float, margin_s: float, alive=lambda: True, priority: int = 0):
         self.cycle, self.period, self.margin, self.alive = cycle, period_s, margin_s, alive
+        self.priority = check_priority(priority)
+        self.scheduling = 'normal'
         self.running = True
+        self._started = threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True, name='ik_command_loop')
         self.thread.start()
+        self._started.wait(5.0)  # so that `scheduling` is known
 
     def _run(self) -> None:
+        self.scheduling = set_fifo_scheduling(self.priority)
+        self._started.set()
         deadline = time.perf_counter() + self.period
         while self.running:
             remaining = deadline - time.perf_counter()

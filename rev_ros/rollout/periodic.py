@@ -20,6 +20,31 @@ import threading
 import time
 
 
+def check_priority(priority) -> int:
+    """`priority` as an int 0-99 (0 = the normal scheduler), else ValueError."""
+    if not 0 <= int(priority) <= 99:
+        raise ValueError(f'priority must be 0 (normal) or a SCHED_FIFO priority 1-99, got {priority}')
+    return int(priority)
+
+
+def set_fifo_scheduling(priority: int) -> str:
+    """Put the calling thread under SCHED_FIFO at `priority` (1-99) when permitted; 0 does nothing.
+
+    Returns:
+        The thread's scheduling in words: 'normal', 'SCHED_FIFO <priority>', or 'normal (...)'
+        with the reason the kernel refused (no root, no `rtprio` limit) or the platform lacks it.
+    """
+    if not priority:
+        return 'normal'
+    if not hasattr(os, 'sched_setscheduler'):
+        return 'normal (no SCHED_FIFO on this platform)'
+    try:  # pid 0 is the calling thread on Linux
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
+    except OSError as err:
+        return f'normal (SCHED_FIFO {priority} refused: {err.strerror})'
+    return f'SCHED_FIFO {priority}'
+
+
 class PeriodicThread:
     """Run `tick()` every `period_s` seconds until `stop()`.
 
@@ -35,10 +60,8 @@ class PeriodicThread:
     def __init__(self, period_s: float, tick, name: str = 'periodic', on_error=None, priority: int = 0):
         if not period_s > 0:
             raise ValueError(f'period_s must be > 0, got {period_s}')
-        if not 0 <= int(priority) <= 99:
-            raise ValueError(f'priority must be 0 (normal) or a SCHED_FIFO priority 1-99, got {priority}')
         self.period_s, self.tick, self.on_error = float(period_s), tick, on_error
-        self.priority = int(priority)
+        self.priority = check_priority(priority)
         self.scheduling = 'normal'  # or 'SCHED_FIFO <priority>', or why that was refused
         self.ticks = 0
         self.late_ticks = 0  # ticks that started more than one period after their slot
@@ -50,14 +73,7 @@ class PeriodicThread:
 
     def _set_scheduling(self) -> None:
         """On the thread: SCHED_FIFO at `priority` when asked for and permitted."""
-        if self.priority and hasattr(os, 'sched_setscheduler'):
-            try:  # pid 0 is the calling thread on Linux
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.priority))
-                self.scheduling = f'SCHED_FIFO {self.priority}'
-            except OSError as err:
-                self.scheduling = f'normal (SCHED_FIFO {self.priority} refused: {err.strerror})'
-        elif self.priority:
-            self.scheduling = 'normal (no SCHED_FIFO on this platform)'
+        self.scheduling = set_fifo_scheduling(self.priority)
         self._started.set()
 
     def _run(self) -> None:
