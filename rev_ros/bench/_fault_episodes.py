@@ -110,7 +110,6 @@ def kill_mid_episode(victim: str, log_dir, checkpoint, point, task: str = 'pick_
         driver.wait_for(driver.moving, 5.0, list(procs.values()))
         result['moving_at_kill'] = driver.moving()
         t_kill, t_kill_wall = time.monotonic(), time.time()
-        n_before = len(driver.rec.commands)
         procs[victim].kill()
         if victim in ('policy_node', 'ik_node'):
             _spin_until_rest(driver, t_kill, after_s)
@@ -123,17 +122,18 @@ def kill_mid_episode(victim: str, log_dir, checkpoint, point, task: str = 'pick_
             result['state_after_kill'] = driver.state()
             result['episode_continued'] = (driver.policy_stamp > t_kill
                                            and driver.state() not in ('ready', 'waiting_for_inputs', ''))
-        t_restart = time.monotonic()
+        t_restart, t_restart_wall = time.monotonic(), time.time()
         procs[victim] = launch_stack(ns, log_dir, checkpoint, task, seed, (victim,))[victim]
         driver.wait_for(lambda: stack_ready(driver) and driver.policy_stamp > t_restart
-                        and any(t > t_restart for t, *_ in driver.rec.states), 2 * STARTUP_S, list(procs.values()))
+                        and any(t > t_restart for t, *_ in driver.rec.states)
+                        and _commanding_since(driver, t_restart_wall), 2 * STARTUP_S, list(procs.values()))
         start = time.monotonic()
         started = driver.start_episode(point)
         done = started and driver.wait_for(lambda: driver.state() == 'done', EPISODE_TIMEOUT_S, list(procs.values()))
         driver.spin_for(1.5)  # the arm settles, the last task status arrives
         result['episode_after_restart'] = {'done': bool(done), 'success': driver.success(),
                                            'wall_s': round(time.monotonic() - start, 1)}
-        result['commands'] = _worst_stream(driver.rec.commands, n_before if victim == 'ik_node' else None)
+        result['commands'] = _worst_stream(driver.rec, t_kill_wall if victim == 'ik_node' else None)
     finally:
         stopped = shut_down(list(procs.values()), driver)
     return {**result, **stopped}
@@ -161,10 +161,24 @@ def _last_speed(driver) -> float:
     return float(np.max(np.abs(driver.rec.states[-1][2]))) if driver.rec.states else float('nan')
 
 
-def _worst_stream(commands, split=None) -> dict:
-    """worst_violations of the command stream, split at index `split` (two ik_node processes)."""
-    q = [c for _t, c in commands]
-    return worst_violations([q] if split is None else [q[:split], q[split:]])
+def _commanding_since(driver, t_wall: float) -> bool:
+    """ik_node has published a command stamped after system time t_wall (s): a restarted
+    ik_node is up, so the next episode starts with it, not before it."""
+    stamps = driver.rec.command_stamps
+    return bool(stamps) and stamps[-1] > t_wall
+
+
+def _worst_stream(rec, t_kill_wall=None) -> dict:
+    """worst_violations of the recorded command stream; with t_kill_wall (system time of the
+    kill, s) split into the two ik_node processes by the commands' stamps: the killed one stamped
+    nothing after it, the restarted one nothing before it (where the driver was when the kill
+    happened is no boundary: it may still have had the dead process's last commands queued)."""
+    q = [c for _t, c in rec.commands]
+    if t_kill_wall is None:
+        return worst_violations([q])
+    after = np.flatnonzero(np.asarray(rec.command_stamps, float) > t_kill_wall)
+    split = int(after[0]) if len(after) else len(q)
+    return worst_violations([q[:split], q[split:]])
 
 
 def policy_signal_rounds(rounds: int, log_dir, checkpoint, point, task: str = 'pick_place', seed: int = 1000,
