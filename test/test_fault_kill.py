@@ -22,6 +22,7 @@ REST_WITHIN_S = 0.5
 def test_kill_9_mid_motion(tmp_path, victim):
     result = kill_and_recover(victim, tmp_path)
     print(victim, {k: v for k, v in result.items() if k not in ('logs', 'problems')})
+    _print_node_logs(tmp_path)  # pytest shows them when an assertion below fails
     commands = result['commands']
     assert {k: commands[k] for k in VIOLATION_KEYS} == {k: 0 for k in VIOLATION_KEYS}, commands
     if victim == 'sim_reset':  # the arm teleported home while ik_node held elsewhere
@@ -36,3 +37,10 @@ def test_kill_9_mid_motion(tmp_path, victim):
     assert result['recovered'], f'tcp {1000 * result["tracking_error_m"]:.1f} mm off the circle'
     assert all(code == 0 for code in result['exit_codes'].values()), result['exit_codes']
     assert not any(result['problems'].values()), result['problems']
+
+
+def _print_node_logs(folder, lines: int = 15) -> None:
+    """The last `lines` lines of every node log of the scenario (the killed process's too)."""
+    for log in sorted(folder.glob('*.log')):
+        tail = log.read_text(errors='replace').splitlines()[-lines:]
+        print(f'--- {log.name}', *tail, sep='\n')
