@@ -70,10 +70,10 @@ class IkNodeConfig:
         spin_margin_s: busy-wait margin before each deadline, s.
         command_priority: SCHED_FIFO priority (1-99) of the command loop's thread (with
             precise_timing), 50 as ros2_control's controller manager runs its update loop; 0 =
-            the normal scheduler. On a loaded machine a normal thread falls behind (160-175
-            cycles a second instead of 200 at a load of 4-6 on 2 cores), and every trajectory,
-            braking included, stretches in time by as much (up to 1.34x while braking after a
-            kill -9 of policy_node). Refused (no root, no `rtprio` limit): a warning, and the loop
+            the normal scheduler. On a loaded machine a normal thread falls behind (122-174
+            commands a second reached a recorder instead of 200, at a load of 4-6 on 2 cores;
+            172-190 under SCHED_FIFO 50), and every trajectory, braking included, stretches in
+            time by as much (up to 1.35x while braking after a kill -9 of policy_node). Refused (no root, no `rtprio` limit): a warning, and the loop
             runs under the normal scheduler. Read at start-up.
         tracking_warn_m: the status warns while the measured tcp is farther than this from the
             last accepted target (the arm cannot follow the commanded path), m.
