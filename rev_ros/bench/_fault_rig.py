@@ -68,15 +68,23 @@ class NodeProcess:
         return self.proc.poll() is None
 
     def stop(self, sig=signal.SIGINT, timeout_s: float = 20.0, send: bool = True):
-        """Send `sig` (once, unless send=False) and wait; the exit code, or None when it had to be killed."""
+        """Send `sig` (once, unless send=False) and wait; the exit code, or None when it had to be
+        killed (then SIGUSR1 first, so that the log ends with every thread's stack)."""
         if send and self.alive():
             self.proc.send_signal(sig)
         try:
             return self.proc.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:
+            self.dump_stacks()
             self.proc.kill()
             self.proc.wait()
             return None
+
+    def dump_stacks(self, wait_s: float = 1.0) -> None:
+        """Ask a running node for its threads' stacks (SIGUSR1, rev_msgs_py.stop_watch) into its log."""
+        if self.alive():
+            self.proc.send_signal(signal.SIGUSR1)
+            time.sleep(wait_s)
 
     def kill(self) -> None:
         """SIGKILL (no clean-up at all) and reap."""

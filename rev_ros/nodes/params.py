@@ -6,6 +6,8 @@ sim_bridge uses too.
 import dataclasses
 import sys
 
+from rev_msgs_py.stop_watch import STOP_DEADLINE_S, arm_stop_deadline, disarm_stop_deadline, enable_stack_dumps
+
 
 def wants_help(argv=None) -> bool:
     """True when the command line asks for --help / -h (outside --ros-args)."""
@@ -26,13 +28,18 @@ def print_help(name: str, description: str, config) -> None:
         print(f'  {f.name}: {getattr(config, f.name)!r}')
 
 
-def run_node(name: str, description: str, config, make_node, args=None, on_exit=None, executor=None) -> int:
+def run_node(name: str, description: str, config, make_node, args=None, on_exit=None, executor=None,
+             stop_deadline_s: float = STOP_DEADLINE_S) -> int:
     """The shared main() of the project's nodes: --help, init, spin, clean shutdown.
 
     SIGINT and SIGTERM only ask the spin loop to stop (rclpy's own handlers are not installed,
     they shut the context down under running callbacks and threads); then `on_exit` runs and the
     node is destroyed (its destroy_node stops its threads) while the context is still valid, and
     only then is rclpy shut down. A stop therefore exits 0 without a traceback.
+
+    A clean-up that has not finished `stop_deadline_s` after the signal prints every thread's
+    stack and exits 1 instead of hanging (rev_msgs_py.stop_watch); `kill -USR1` prints the
+    stacks of a running node.
 
     Args:
         name: executable name (for --help).
@@ -42,6 +49,7 @@ def run_node(name: str, description: str, config, make_node, args=None, on_exit=
         args: command-line arguments (default sys.argv).
         on_exit: optional callable(node) run before the node is destroyed (e.g. close a bag).
         executor: 'single' or 'events' for this node whatever REV_EXECUTOR says (None: as it says).
+        stop_deadline_s: longest clean-up after SIGINT / SIGTERM, s (None: no deadline).
 
     Returns:
         0 after a normal, Ctrl-C or SIGTERM shutdown, 1 when the node could not be constructed
@@ -53,7 +61,8 @@ def run_node(name: str, description: str, config, make_node, args=None, on_exit=
         print_help(name, description, config)
         return 0
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = _StopRequest()
+    enable_stack_dumps()
+    stop = _StopRequest(stop_deadline_s)
     node = None
     try:
         from rev_msgs_py.executors import executor_kind
@@ -70,6 +79,7 @@ def run_node(name: str, description: str, config, make_node, args=None, on_exit=
         _spin_until(node, stop, executor)
     finally:
         _shutdown_quietly(name, node, on_exit)
+        disarm_stop_deadline()
     return 0
 
 
@@ -77,18 +87,21 @@ class _StopRequest:
     """SIGINT / SIGTERM handler that only sets a flag (the spin loop polls it).
 
     It stays installed until the process ends, so a second Ctrl-C during the shutdown does not
-    interrupt the clean-up (kill -9 still ends a hung process).
+    interrupt the clean-up. The first signal arms the stop deadline (see run_node).
     """
 
-    def __init__(self):
+    def __init__(self, deadline_s: float = STOP_DEADLINE_S):
         import signal
         import threading
         self.event = threading.Event()
+        self.deadline_s = deadline_s
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 signal.signal(sig, self._on_signal)
 
     def _on_signal(self, _signum, _frame) -> None:
+        if not self.event.is_set():
+            arm_stop_deadline(self.deadline_s)
         self.event.set()
 
 

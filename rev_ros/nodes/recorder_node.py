@@ -216,14 +216,18 @@ class RecorderNode(Node):
             self.stop_episode(reason='shutdown')
 
 
+RECORDER_STOP_DEADLINE_S = 60.0  # s from SIGINT / SIGTERM until a hung clean-up is ended (see run_node)
+
+
 def main(args=None):
     """Entry point of `ros2 run rev_ros recorder_node`."""
     # the SingleThreadedExecutor even with REV_EXECUTOR=events: with the EventsExecutor one
     # fresh-clone run lost the first two joint states published after the recorder's
     # subscriptions matched (test_recorder_node.py); a later run lost four the same way with the
-    # SingleThreadedExecutor, so the cause was more likely the test's race than the executor
+    # SingleThreadedExecutor, so the cause was more likely the test's race than the executor.
+    # A longer stop deadline than the other nodes: closing the open bag must not be cut short.
     return run_node(NODE_NAME, __doc__, RecorderConfig(), RecorderNode, args, on_exit=lambda n: n.shutdown(),
-                    executor='single')
+                    executor='single', stop_deadline_s=RECORDER_STOP_DEADLINE_S)
 
 
 if __name__ == '__main__':
