@@ -234,3 +234,97 @@ def test_a_lost_target_publisher_brakes_at_once_and_a_new_target_resumes(kin):
     assert servo.set_target(start, quat, t).accepted
     resumed = servo.update(t + DT)
     assert resumed.status == STATUS_OK and not resumed.source_lost
+
+
+def test_states_resuming_after_a_gap_a_little_off_the_command_resync(kin):
+    """A simulator restarted under a moving command holds the arm at its start pose until the
+    command comes within reset_capture_rad (0.05 rad) of it; a real arm would leap to it. States
+    that resume 0.07 rad off the command (under resync_threshold_rad, 0.1) must still make the
+    command ramp there; before, the servo went on commanding the old path."""
+    servo, now = _started_servo(kin)
+    off = robot.HOME_Q + np.array([0.07, 0, 0, 0, 0, 0])
+    target = kin.fk(off)
+    t = now
+    for _ in range(int(1.5 * RATE_HZ)):  # the simulator is dead: no joint states, the targets go on
+        t += DT
+        servo.set_target(target.position, target.quaternion_xyzw, t)
+        servo.update(t)
+    assert np.max(np.abs(servo.generator.q - robot.HOME_Q)) > 0.06
+    statuses, qs = [], []
+    for _ in range(int(2.0 * RATE_HZ)):  # restarted: it reads home and holds there
+        t += DT
+        servo.observe_joints(robot.HOME_Q, t)
+        servo.set_target(target.position, target.quaternion_xyzw, t)
+        cmd = servo.update(t)
+        statuses.append(cmd.status)
+        qs.append(cmd.q)
+    assert STATUS_RESYNCING in statuses
+    assert min(np.max(np.abs(q - robot.HOME_Q)) for q in qs) < 0.05  # the simulator captures it
+    assert_within_limits(qs, kin.lower, kin.upper)
+
+
+def test_a_resync_ramp_braked_halfway_is_resumed_not_left_pending(kin):
+    """The generator brakes instead of following its goal when Ruckig fails on a cycle
+    (MotionGenerator.update: stop()). A resync ramp cut short like that used to leave the servo
+    'resyncing' for good, at rest short of the measured joints, deferring every target. It must
+    ramp on from rest and then take targets again."""
+    start = robot.HOME_Q + np.array([0.6, -0.3, 0.4, 0.5, -0.4, 0.8])
+    servo, now = _started_servo(kin, start)
+    target = kin.fk(robot.HOME_Q + 0.05)
+    qs, statuses = [], []
+    for k in range(int(4.0 * RATE_HZ)):
+        t = now + k * DT
+        servo.observe_joints(robot.HOME_Q, t)  # the arm now reads home, persistently
+        if k == 60:
+            assert servo.resyncing and not servo.generator.at_rest
+            servo.generator.stop()  # what a failed Ruckig cycle does
+        if k >= 600:
+            servo.set_target(target.position, target.quaternion_xyzw, t)
+        cmd = servo.update(t)
+        qs.append(cmd.q)
+        statuses.append(cmd.status)
+    assert_within_limits(qs, kin.lower, kin.upper)
+    assert min(np.max(np.abs(q - robot.HOME_Q)) for q in qs[:600]) < 1e-6  # the ramp got there
+    assert statuses[-1] != STATUS_RESYNCING
+    np.testing.assert_allclose(qs[-1], robot.HOME_Q + 0.05, atol=1e-3)  # and the targets drive it again
+
+
+def test_an_arm_that_stands_still_away_from_the_command_is_ramped_to(kin):
+    """The driver takes no commands (the arm stands at home) while the targets move the command
+    away: after 1 s the command ramps back to the arm within the limits; targets then drive it
+    again (and, the arm still refusing, it ramps back again). The arm never has a command more
+    than the 1 s of travel away from it."""
+    servo, now = _started_servo(kin)
+    qs, statuses, offs = [], [], []
+    for k in range(int(5.0 * RATE_HZ)):
+        t = now + k * DT
+        target = kin.fk(robot.HOME_Q + 0.3 * np.sin(0.5 * t) * np.array([1, 0.5, -0.5, 0, 0.5, 0]))
+        servo.set_target(target.position, target.quaternion_xyzw, t)
+        servo.observe_joints(robot.HOME_Q, t)
+        cmd = servo.update(t)
+        qs.append(cmd.q)
+        statuses.append(cmd.status)
+        offs.append(np.max(np.abs(cmd.q - robot.HOME_Q)))
+    assert_within_limits(qs, kin.lower, kin.upper)
+    assert STATUS_RESYNCING in statuses
+    first = statuses.index(STATUS_RESYNCING)
+    assert 1.6 <= first * DT < 2.2  # the command is 0.1 rad off after about 0.7 s, then 1 s of standing still
+    assert 'stood still' in servo._resync_message
+    assert min(offs[first:first + int(1.0 * RATE_HZ)]) < 1e-6  # back at the arm
+    assert max(offs) < 0.3
+
+
+def test_a_lagging_arm_that_moves_is_not_resynced(kin):
+    """Measured joints 0.15 rad behind a moving command, but moving: the arm follows, no ramp."""
+    servo, now = _started_servo(kin)
+    statuses = []
+    for k in range(int(4.0 * RATE_HZ)):
+        t = now + k * DT
+        target = kin.fk(robot.HOME_Q + np.array([0.4 * np.sin(t), 0, 0, 0, 0, 0]))
+        servo.set_target(target.position, target.quaternion_xyzw, t)
+        cmd = servo.update(t)
+        lagging = cmd.q.copy()
+        lagging[0] -= 0.15 * np.sign(cmd.qd[0]) if abs(cmd.qd[0]) > 1e-3 else 0.0
+        servo.observe_joints(lagging, t)
+        statuses.append(cmd.status)
+    assert STATUS_RESYNCING not in statuses

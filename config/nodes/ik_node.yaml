@@ -15,7 +15,7 @@ ik_node:
     workspace_min: [-0.6, -0.7, 0.0]      # m, accepted target box in base_link
     workspace_max: [0.7, 0.7, 0.75]       # m
     reach_radius_m: 0.75                  # m from the shoulder; farther -> 'unreachable'
-    resync_threshold_rad: 0.1             # holding and measured this far off -> restart there
+    resync_threshold_rad: 0.1             # holding and measured this far off (or still this far for 1 s) -> ramp there
     precise_timing: true                  # command cycle on its own deadline-driven thread
     spin_margin_s: 0.0005                 # busy-wait before each deadline, s
     command_priority: 50                  # SCHED_FIFO priority 1-99 of the command loop thread (refused: a warning); 0 = normal scheduler; start-up only

@@ -20,7 +20,9 @@ Status codes (in the spirit of MoveIt Servo), reported in `ServoCommand.status`:
 | stale_target_stopping   | no fresh target for target_timeout_s: braking within the limits  |
 | holding                 | at rest after a stop (or before the first target)                |
 | resyncing               | measured joints moved away while holding (reset, restart, pushed |
-|                         | arm): the command ramps to them from the last command, limited   |
+|                         | arm), resumed after a gap away from the command, or stood still  |
+|                         | 1 s away from it (FollowWatch: the driver is not taking it): the |
+|                         | command ramps to them from the last command, limited             |
 
 Measured joints go through `observe_joints(q, now_s)`: a `JointStateGate` rejects states the
 arm cannot have reached (NaN, beyond the limits, faster than the URDF speeds) and confirms real
@@ -31,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rev_ros.arm import robot
+from rev_ros.arm.follow_watch import FollowWatch
 from rev_ros.arm.ik_solver import IkConfig, IkSolver
 from rev_ros.arm.joint_gate import GateVerdict, JointStateGate
 from rev_ros.arm.kinematics import PiperKinematics
@@ -46,6 +49,10 @@ STATUS_INVALID_INPUT = 'invalid_input'
 STATUS_OUT_OF_WORKSPACE = 'out_of_workspace'
 STATUS_RESYNCING = 'resyncing'
 STATE_GAP_S = 0.5  # joint states resuming after a longer silence are checked against the command
+# ... and a command farther than this from them is ramped to them: a driver that restarted either holds
+# the arm where it is until the command comes close (sim_bridge's reset_capture_rad, 0.05 rad) or
+# moves it to the command at once; neither may meet a command that is off by resync_threshold_rad
+STATE_GAP_RESYNC_RAD = 0.02
 STATUSES = (STATUS_OK, STATUS_STALE_STOPPING, STATUS_HOLDING, STATUS_JOINT_BOUND,
             STATUS_NEAR_SINGULARITY, STATUS_UNREACHABLE, STATUS_INVALID_INPUT,
             STATUS_OUT_OF_WORKSPACE, STATUS_RESYNCING)
@@ -74,7 +81,8 @@ class ServoConfig:
             (smoother tracking of streamed targets); 0 when False.
         feedforward_scale: fraction of the joint velocity limits the feed-forward may use.
         resync_threshold_rad: while holding, measured joints farther than this from the
-            command (after the gate accepted them) make the command ramp to them.
+            command (after the gate accepted them) make the command ramp to them; so do joints
+            that stand still this far from a moving command for 1 s (FollowWatch).
     """
 
     rate_hz: float = 200.0
@@ -180,6 +188,7 @@ class ArmServo:
         self._ws_max = np.asarray(self.cfg.workspace_max, dtype=float)
         self._vff_max = self.cfg.feedforward_scale * np.asarray(self.limits.max_velocity)
         self.gate = JointStateGate(self.kin.lower, self.kin.upper, robot.ARM_MAX_VELOCITY)
+        self.follow = FollowWatch(self.cfg.resync_threshold_rad)
         self.started = False  # True once observe_joints() (or reset()) gave a start state
         self._last_state_s = None  # receive time of the last accepted joint state, s
         self.reset(robot.HOME_Q)
@@ -200,6 +209,7 @@ class ArmServo:
         self.cfg = cfg
         self._ws_min = np.asarray(cfg.workspace_min, dtype=float)
         self._ws_max = np.asarray(cfg.workspace_max, dtype=float)
+        self.follow.far_rad = float(cfg.resync_threshold_rad)
 
     def reset(self, q_measured) -> None:
         """Restart at rest from measured joints (6,) rad; forget any target.
@@ -210,6 +220,7 @@ class ArmServo:
         self.started = True
         self.resyncing = False
         self._resync_message = ''
+        self.follow.reset()
         self.generator.reset(q_measured)
         self.q_goal = self.generator.q.copy()
         self.last_stamp = None
@@ -336,8 +347,11 @@ class ArmServo:
         if stale and not self.resyncing and not self.generator.stopping:
             self.generator.stop()
         q, qd, qdd = self.generator.update()
-        if self.resyncing and self.generator.at_rest and np.allclose(q, self.q_goal, atol=1e-6):
-            self.resyncing = False
+        if self.resyncing and self.generator.at_rest:
+            if np.allclose(q, self.q_goal, atol=1e-6):
+                self.resyncing = False
+            elif self.generator.stopping:  # the ramp was braked (a failed Ruckig cycle): on from rest
+                self.generator.set_target(self.q_goal)
         status, message = self._cycle_status(stale, now_s)
         return ServoCommand(q, qd, qdd, status, message, source_lost=self._source_lost is not None)
 
@@ -389,14 +403,19 @@ class ArmServo:
             reason = verdict.reason or ('joint states resumed after a gap, away from the command' if gap
                                         else 'measured joints moved away while holding')
             self.resync(q, reason)
+        elif not self.resyncing and self.follow.check(q, self.generator.q, now_s):
+            self.resync(q, f'the arm has stood still for {self.follow.after_s:.1f} s more than '
+                           f'{self.follow.far_rad:.2f} rad from the command (the driver is not taking it)')
         return verdict
 
     def _command_far_from(self, q) -> bool:
         """For joint states resuming after more than STATE_GAP_S (a driver or simulator restarted
-        under a moving command): the command is farther than resync_threshold_rad from the arm.
-        A confirmed jump while tracking without such a gap does not resync: the real stream
-        never stopped, so it is more likely forged, and the targets already drive the arm."""
-        return not self.resyncing and float(np.max(np.abs(q - self.generator.q))) > self.cfg.resync_threshold_rad
+        under a moving command): the command is farther than STATE_GAP_RESYNC_RAD (or
+        resync_threshold_rad, if smaller) from the arm. A confirmed jump while tracking without
+        such a gap does not resync: the real stream never stopped, so it is more likely forged,
+        and the targets already drive the arm."""
+        threshold = min(self.cfg.resync_threshold_rad, STATE_GAP_RESYNC_RAD)
+        return not self.resyncing and float(np.max(np.abs(q - self.generator.q))) > threshold
 
     def _holding_far_from(self, q) -> bool:
         gen = self.generator
@@ -415,6 +434,7 @@ class ArmServo:
         forget the target. Targets are deferred until the ramp is there (set_target answers
         'resyncing'), so the arm is commanded from where it is, never back to the old pose."""
         q = np.clip(np.asarray(q_measured, dtype=float), self.generator.lower, self.generator.upper)
+        self.follow.reset()
         self.generator.set_target(q)
         self.q_goal = q.copy()
         self.last_stamp = self._goal_stamp = None

@@ -63,7 +63,8 @@ class IkNodeConfig:
         reach_radius_m: targets farther from the shoulder are reported unreachable.
         resync_threshold_rad: while holding, a measured joint farther than this from the command
             (e.g. after a simulator reset, once the plausibility gate confirmed it) makes the
-            command ramp to the measured joints within the motion limits.
+            command ramp to the measured joints within the motion limits; so does an arm that
+            stands still this far from the command for 1 s (its driver is not taking it).
         precise_timing: run the command cycle on its own thread against absolute deadlines
             (sleep, then a short spin for the last `spin_margin_s`) instead of an rclpy timer,
             whose period jitter in Python is several ms.
