@@ -7,6 +7,7 @@ import time
 import pytest
 
 from rev_ros.nodes.ik_node import CommandLoop, IkNodeConfig
+from rev_ros.rollout.periodic import refused_scheduling
 
 PERIOD = 0.005
 
@@ -56,5 +57,9 @@ def test_a_refused_command_priority_leaves_the_loop_cycling(monkeypatch):
     assert scheduling == 'normal (SCHED_FIFO 50 refused: Operation not permitted)'
 
 
-def test_the_default_priority_is_a_valid_one():
+def test_a_refused_priority_is_warned_about_and_a_granted_or_unasked_one_is_not():
+    assert refused_scheduling(50, 'normal (SCHED_FIFO 50 refused: Operation not permitted)') == (
+        'asked for SCHED_FIFO 50, running normal (SCHED_FIFO 50 refused: Operation not permitted)')
+    assert refused_scheduling(50, 'SCHED_FIFO 50') == ''
+    assert refused_scheduling(0, 'normal') == ''
     assert 0 <= IkNodeConfig().command_priority <= 99

@@ -27,7 +27,7 @@ from rev_ros.arm.gripper import GripperRamp
 from rev_ros.arm.motion import MOTION_LIMITS_FILE
 from rev_msgs_py.params import declare_from_dataclass, watch_parameters
 from rev_ros.nodes.params import run_node
-from rev_ros.rollout.periodic import check_priority, set_fifo_scheduling
+from rev_ros.rollout.periodic import check_priority, refused_scheduling, set_fifo_scheduling
 from rev_ros.arm.servo import (REJECTED, STATUS_HOLDING, STATUS_OK, ArmServo, ServoConfig,
                            clamp_gripper)
 
@@ -146,8 +146,9 @@ class IkNode(Node):
             self.loop = CommandLoop(self._locked_cycle, 1.0 / self.cfg.rate_hz, self.cfg.spin_margin_s,
                                     alive=self.context.ok, priority=self.cfg.command_priority)
             scheduling = self.loop.scheduling
-            if self.cfg.command_priority and not scheduling.startswith('SCHED_FIFO'):
-                self.get_logger().warning(f'command loop thread: {scheduling}')
+            refused = refused_scheduling(self.cfg.command_priority, scheduling)
+            if refused:
+                self.get_logger().warning(f'command loop thread: {refused}')
         else:
             self.timer = self.create_timer(1.0 / self.cfg.rate_hz, self._locked_cycle)
             scheduling = 'rclpy timer'

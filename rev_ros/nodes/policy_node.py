@@ -58,7 +58,7 @@ from rev_ros.nodes.policy_config import (RANGES, PolicyNodeConfig, check_config,
                                          gripper_guard_of, known_frames, read_only_names, unknown_frame_hint)
 from rev_ros.nodes.status_board import StatusBoard
 from rev_ros.rollout.observation import LiveObservation
-from rev_ros.rollout.periodic import PeriodicThread
+from rev_ros.rollout.periodic import PeriodicThread, refused_scheduling
 from rev_ros.rollout.planner_thread import PlannerThread
 from rev_ros.rollout.target_stream import TargetStream
 
@@ -118,8 +118,9 @@ class PolicyNode(Node):
         self.timer = self.create_timer(1.0 / self.cfg.control_rate_hz, self._locked(self._on_timer))
         self.streamer = PeriodicThread(1.0 / self.cfg.control_rate_hz, self._stream_tick, name='policy_target_stream',
                                        on_error=self._on_stream_error, priority=self.cfg.stream_priority)
-        if self.cfg.stream_priority and not self.streamer.scheduling.startswith('SCHED_FIFO'):
-            self.get_logger().warning(f'target stream thread: {self.streamer.scheduling}')
+        refused = refused_scheduling(self.cfg.stream_priority, self.streamer.scheduling)
+        if refused:
+            self.get_logger().warning(f'target stream thread: {refused}')
         self.get_logger().info(f'checkpoint {self.checkpoint}, streaming at {self.cfg.control_rate_hz} Hz ({self.streamer.scheduling}); '
                                f'{READY_HINT}' if not self.cfg.auto_start else f'checkpoint {self.checkpoint}')
 

@@ -45,6 +45,14 @@ def set_fifo_scheduling(priority: int) -> str:
     return f'SCHED_FIFO {priority}'
 
 
+def refused_scheduling(priority: int, scheduling: str) -> str:
+    """The warning to log when SCHED_FIFO `priority` was asked for and `scheduling` (what
+    set_fifo_scheduling returned) says it was not granted; '' when there is nothing to say."""
+    if not priority or scheduling.startswith('SCHED_FIFO'):
+        return ''
+    return f'asked for SCHED_FIFO {priority}, running {scheduling}'
+
+
 class PeriodicThread:
     """Run `tick()` every `period_s` seconds until `stop()`.
 
