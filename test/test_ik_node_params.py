@@ -153,7 +153,11 @@ def test_live_parameters_change_behaviour_and_read_only_are_refused():
         accepted = set_param('workspace_max', [float(home[0]) - 0.05, 0.7, 0.75])
         assert accepted.successful, accepted.reason
         statuses.clear()
-        spin(1.0, target=home)
+        # the arm stood still 8 cm below the command: ik_node ramps it back (resyncing), then says
+        # out_of_workspace (it rejects those targets meanwhile, too)
+        end = time.monotonic() + 10.0
+        while 'out_of_workspace' not in statuses and time.monotonic() < end:
+            spin(0.2, target=home)
         assert 'out_of_workspace' in statuses, statuses
     finally:
         node.destroy_node()

@@ -10,8 +10,8 @@ from rev_ros.arm import robot
 from rev_ros.arm.gripper import GripperRamp
 from rev_ros.arm.kinematics import PiperKinematics
 from rev_ros.arm.motion import load_motion_limits
-from rev_ros.arm.servo import (STATUS_HOLDING, STATUS_INVALID_INPUT, STATUS_RESYNCING, ArmServo,
-                               ServoConfig)
+from rev_ros.arm.servo import (STATUS_HOLDING, STATUS_INVALID_INPUT, STATUS_OUT_OF_WORKSPACE, STATUS_RESYNCING,
+                               ArmServo, ServoConfig)
 
 RATE_HZ = 200.0
 DT = 1.0 / RATE_HZ
@@ -328,3 +328,12 @@ def test_a_lagging_arm_that_moves_is_not_resynced(kin):
         servo.observe_joints(lagging, t)
         statuses.append(cmd.status)
     assert STATUS_RESYNCING not in statuses
+
+
+def test_a_target_outside_the_workspace_is_rejected_as_such_while_resyncing(kin):
+    servo, now = _started_servo(kin)
+    servo.resync(robot.HOME_Q + 0.2, 'test')
+    verdict = servo.set_target([0.9, 0.0, 0.2], [0, 0, 0, 1], now)
+    assert not verdict.accepted and verdict.status == STATUS_OUT_OF_WORKSPACE
+    inside = kin.fk(robot.HOME_Q)
+    assert servo.set_target(inside.position, inside.quaternion_xyzw, now).status == STATUS_RESYNCING

@@ -253,14 +253,14 @@ class ArmServo:
             p, quat = self._parse(position, quat_xyzw, stamp_s, frame_id)
         except (TypeError, ValueError) as err:
             return self._reject(STATUS_INVALID_INPUT, str(err), _as_float(stamp_s))
-        if self.resyncing:  # align with the measured arm first; the stream's next target is taken after
-            return TargetVerdict(False, STATUS_RESYNCING, 'target deferred: the command is still ramping to '
-                                                          'the measured joints')
-        if np.any(p < self._ws_min) or np.any(p > self._ws_max):
+        if np.any(p < self._ws_min) or np.any(p > self._ws_max):  # said even while resyncing
             return self._reject(STATUS_OUT_OF_WORKSPACE,
                                 f'target {np.round(p, 3).tolist()} outside workspace box '
                                 f'{self._ws_min.tolist()}..{self._ws_max.tolist()}',
                                 float(stamp_s))
+        if self.resyncing:  # align with the measured arm first; the stream's next target is taken after
+            return TargetVerdict(False, STATUS_RESYNCING, 'target deferred: the command is still ramping to '
+                                                          'the measured joints')
         try:
             result = self.ik.solve(p, quat, self.q_goal)
         except (np.linalg.LinAlgError, ValueError, FloatingPointError) as err:  # never reached
