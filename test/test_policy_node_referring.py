@@ -208,7 +208,36 @@ def test_4_moving_point_keeps_its_slot(user):
     assert _values(fake)['k'] == k or all(_values(fake)['passed'])
 
 
-def test_5_live_parameters_and_frame_aliases(user):
+def _longest_run(flags) -> int:
+    best = run = 0
+    for flag in flags:
+        run = run + 1 if flag else 0
+        best = max(best, run)
+    return best
+
+
+def test_4b_the_targets_at_a_moving_points_anchor_follow_it(user):
+    """A point moving at 5 cm/s, published as a tracker would (every spin, with its position
+    at that instant): around its anchor the streamed targets are where the point is one servo
+    lag (point_lead_s) later, for the anchor target and its dwell (5 in a row within 2 mm).
+    Planned targets cannot do that: a held anchor is one pose while the point moves 1.7 mm per
+    target, so at most 3 of them are within 2 mm."""
+    _proc, fake = user
+    start, v, lead = np.array([0.30, 0.15, 0.22]), np.array([0.0, -0.05, 0.0]), 0.1
+    _restart(fake)
+    t0 = time.monotonic()
+    first = len(fake.targets)
+    while time.monotonic() - t0 < 4.5:
+        fake.point_pub.publish(make_point_stamped(start + v * (time.monotonic() - t0)))
+        rclpy.spin_once(fake.node, timeout_sec=1 / 60)
+    got = [(t, np.array([m.pose.position.x, m.pose.position.y, m.pose.position.z]))
+           for t, m in fake.targets[first:] if t >= t0 + 0.5]
+    assert len(got) >= 60, f'only {len(got)} targets in 4 s'
+    error = np.array([np.linalg.norm(p - (start + v * (t + lead - t0))) for t, p in got])
+    run = _longest_run(error < 0.002)
+    near = np.sort(error)[:8]
+    assert run >= 5, (f'the longest run of targets within 2 mm of the moving point is {run} '
+                      f'(the closest: {np.round(1000 * near, 1).tolist()} mm)')
     _proc, fake = user
     _restart(fake)
     res = fake.set_param('workspace_max', [0.2, 0.2, 0.2])

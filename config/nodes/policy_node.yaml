@@ -29,6 +29,8 @@ policy_node:
     referring_max_stretch: 16.0  # a time-scaled segment lasts at most 16x its plan (unreachable points)
     lead_moving_points: true  # aim a moving point where it will be when the arm gets there
     point_lead_s: 0.1         # lead beyond the planned time to the anchor (servo lag), s
+    follow_moving_points: true  # targets near a moving point's anchor follow the point as they are streamed
+    follow_max_offset_m: 0.08   # cap of that shift, m
     target_liveliness_s: 0.1  # DDS liveliness lease offered on liveliness_topic, s (ik_node brakes within 0.15 s of this node's death); 0 = none
     liveliness_topic: rev/target_stream_alive  # std_msgs/Empty, never published
     base_frame: base_link

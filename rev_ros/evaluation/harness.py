@@ -43,6 +43,7 @@ METHODS = {
     'rev_tpp4': dict(method='rev', tpp_every=4),
     'rev_unguarded': dict(method='rev', gripper_guard=(0, 0)),  # the paper's TPP argmax (no gripper guard)
     'rev_no_lead': dict(method='rev', controller=dict(lead_moving_points=False)),  # moving points aimed where seen
+    'rev_no_follow': dict(method='rev', controller=dict(follow_moving_points=False)),  # planned targets streamed as planned
     'none': dict(method='none'),
     'guided': dict(method='guided'),
     'dp_concat': dict(method='dp_concat'),
@@ -417,12 +418,23 @@ class MovingPoints:
         self.controller.reset(obs)
 
     def next_chunk(self, obs):
-        if self._t0 is None:
-            self._t0 = float(obs.time_s)
-        t = float(obs.time_s) - self._t0
-        for ti in self._feed_times(t):
-            self.controller.set_referring_points(list(self.motion(ti)), t=self._t0 + ti)
+        self._feed_until(float(obs.time_s))
         return self.controller.next_chunk(obs)
+
+    def live_target(self, m: int, pose7, t_s: float):
+        """Target m as issued at t_s, the points updated up to then (the tracker runs on while
+        the chunk streams, as policy_node's does)."""
+        live = getattr(self.controller, 'live_target', None)
+        if live is None:
+            return pose7
+        self._feed_until(float(t_s))
+        return live(m, pose7, t_s)
+
+    def _feed_until(self, now: float) -> None:
+        if self._t0 is None:
+            self._t0 = now
+        for ti in self._feed_times(now - self._t0):
+            self.controller.set_referring_points(list(self.motion(ti)), t=self._t0 + ti)
 
     def _feed_times(self, t: float) -> np.ndarray:
         """Update times since the last fed one, every feed_dt_s, ending at t (s)."""

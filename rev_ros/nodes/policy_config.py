@@ -64,6 +64,11 @@ class PolicyNodeConfig:
             be when the arm reaches its anchor, from its velocity over the last 0.5 s
             (rev_ros.rollout.policy_controller).
         point_lead_s: lead beyond the planned time to the anchor (the servo's lag), s.
+        follow_moving_points: the targets around a moving point's anchor are shifted, as they
+            are streamed, to where the point is then (rev_ros.rollout.point_follow): the arm
+            passes a point that moved otherwise than its lead said (one at slot 1, planned before
+            its motion was seen).
+        follow_max_offset_m: cap of that shift, m.
         target_liveliness_s: DDS liveliness lease (AUTOMATIC) offered by a publisher on
             liveliness_topic that never publishes, s: ik_node watches it (its
             target_liveliness_s, 0.15 s) and brakes as soon as this node is gone (kill -9, a
@@ -110,6 +115,8 @@ class PolicyNodeConfig:
     referring_max_stretch: float = 16.0
     lead_moving_points: bool = True
     point_lead_s: float = 0.1
+    follow_moving_points: bool = True
+    follow_max_offset_m: float = 0.08
     target_liveliness_s: float = 0.1
     liveliness_topic: str = topics.TARGET_STREAM_ALIVE
     base_frame: str = robot.BASE_FRAME
@@ -138,13 +145,13 @@ SHOULDER = np.array([0.0, 0.0, 0.123])  # joint2 axis height above base_link (m)
 LIVE = ('ddim_steps', 'tpp_every', 'adaptive_lookahead', 'gripper_guard', 'interpolator', 'camera_timeout_s', 'step_budget_ms',
         'joint_state_timeout_s', 'arm_jump_m', 'retarget_m', 'max_path_points', 'min_replan_interval_s',
         'time_scale_referring', 'referring_max_speed_mps', 'referring_dwell', 'referring_max_stretch', 'lead_moving_points',
-        'point_lead_s', 'frame_aliases',
+        'point_lead_s', 'follow_moving_points', 'follow_max_offset_m', 'frame_aliases',
         'extra_frames', 'extra_frame_poses', 'workspace_min', 'workspace_max', 'max_reach_m')
 RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1.0, 1000.0), 'stream_priority': (0, 99),
           'lookahead': (0, 100), 'camera_timeout_s': (0.01, 60.0), 'step_budget_ms': (1.0, 10000.0),
           'joint_state_timeout_s': (0.01, 60.0), 'arm_jump_m': (0.001, 10.0), 'retarget_m': (0.0, 1.0),
           'min_replan_interval_s': (0.0, 10.0), 'referring_max_speed_mps': (0.01, 2.0),
-          'referring_dwell': (0, 100), 'referring_max_stretch': (1.0, 1000.0), 'point_lead_s': (0.0, 5.0), 'target_liveliness_s': (0.0, 10.0), 'max_reach_m': (0.05, 2.0), 'camera_width': (0, 100000),
+          'referring_dwell': (0, 100), 'referring_max_stretch': (1.0, 1000.0), 'point_lead_s': (0.0, 5.0), 'follow_max_offset_m': (0.0, 1.0), 'target_liveliness_s': (0.0, 10.0), 'max_reach_m': (0.05, 2.0), 'camera_width': (0, 100000),
           'camera_height': (0, 100000), 'max_path_points': (1, 1000)}
 INTERPOLATOR_NAMES = ('ldh', 'linear', 'cubic', 'min_snap')
 PLANNER_KINDS = ('process', 'thread')

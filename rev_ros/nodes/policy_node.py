@@ -60,6 +60,7 @@ from rev_ros.nodes.status_board import StatusBoard
 from rev_ros.rollout.observation import LiveObservation
 from rev_ros.rollout.periodic import PeriodicThread, refused_scheduling
 from rev_ros.rollout.planner_thread import PlannerThread
+from rev_ros.rollout.point_follow import PointTrack, follow_offset, follow_weights, shifted
 from rev_ros.rollout.target_stream import TargetStream
 
 NAME = 'policy_node'
@@ -81,6 +82,7 @@ IK_STATUS_FRESH_S = 1.5  # a 'resyncing' status older than this no longer holds 
 JUMP_HOLD_S = 1.0
 PATH_BYTES_PER_POSE = 256  # a serialised PoseStamped is ~80 bytes plus its frame_id
 SWITCH_INTERVAL_S = 0.001  # sys.setswitchinterval of the node process (see main)
+JOINT_STATE_PERIOD_S = 0.02  # at most one /joint_states message in this many s is read (_on_joint_bytes)
 
 
 class PolicyNode(Node):
@@ -105,6 +107,8 @@ class PolicyNode(Node):
         self.max_joint_speed = np.asarray(load_motion_limits().max_velocity, dtype=float)
         # a finished plan wakes the executor at once (collected in _on_plan_ready, not at the next tick)
         self._plan_ready = ThreadWake(self, self._locked(self._on_plan_ready))
+        self._plan_to_show = None
+        self._show_plan = ThreadWake(self, self._on_show_plan)
         self.planner = self._make_planner(policy)
         self._planner_epoch = self.planner.epoch
         info = self.planner.info
@@ -152,7 +156,8 @@ class PolicyNode(Node):
                                 referring_max_speed_mps=cfg.referring_max_speed_mps,
                                 referring_dwell=cfg.referring_dwell,
                                 referring_max_stretch=cfg.referring_max_stretch, lead_moving_points=cfg.lead_moving_points,
-                                point_lead_s=cfg.point_lead_s)
+                                point_lead_s=cfg.point_lead_s, follow_moving_points=cfg.follow_moving_points,
+                                follow_max_offset_m=cfg.follow_max_offset_m)
 
     def _apply_config(self, cfg):
         """A live parameter change (validated by check_config) takes effect now."""
@@ -171,10 +176,12 @@ class PolicyNode(Node):
         self.tcp_pose = None
         self.q6 = None
         self.last_joint_time = None
+        self._joint_read_time = -float('inf')  # when a /joint_states message was last read (monotonic s)
         self.last_joint_stamp = None  # header stamp of the last accepted joint state, s
         self.ik_state, self.ik_state_time = '', None  # ik_node's last status word and its receive time
         self.gripper_m = robot.GRIPPER_MAX_M
         self.stream = TargetStream()
+        self.track = PointTrack()     # where the points were seen, when (monotonic s): moving points
         # the stream thread pops targets while the executor plans, splices and holds: both under
         # this lock; the executor opens the stream (running, nothing holds the arm) or closes it
         self.lock = threading.RLock()
@@ -208,7 +215,7 @@ class PolicyNode(Node):
     def _init_io(self):
         cfg = self.cfg
         self.create_subscription(Image, cfg.image_topic, self._on_image, qos.SENSOR_DATA)
-        self.create_subscription(JointState, cfg.joint_states_topic, self._on_joint_state, qos.STATE)
+        self.create_subscription(JointState, cfg.joint_states_topic, self._on_joint_bytes, qos.STATE, raw=True)
         self.create_subscription(PointStamped, cfg.referring_point_topic, self._locked(self._on_point), qos.COMMANDS)
         self.create_subscription(DiagnosticStatus, cfg.ik_status_topic, self._on_ik_status, qos.LATCHED)
         self.create_subscription(Path, cfg.referring_path_topic, self._locked(self._on_path_bytes), qos.COMMANDS,
@@ -258,6 +265,23 @@ class PolicyNode(Node):
         if dt is None or dt <= 0.0:
             return True
         return float(np.max(np.abs(q - self.q6) / self.max_joint_speed)) / dt > TELEPORT_SPEED_RATIO
+
+    def _on_joint_bytes(self, raw: bytes):
+        """/joint_states as CDR bytes: the first message after JOINT_STATE_PERIOD_S since the last
+        one read is deserialised and read, the others are dropped unread. The arm's 200 Hz stream
+        made the executor build 200 messages a second in Python, each holding the interpreter lock
+        the target stream thread needs; the policy plans from the newest state at 30 Hz."""
+        now = time.monotonic()
+        if now - self._joint_read_time < JOINT_STATE_PERIOD_S:
+            return
+        self._joint_read_time = now
+        from rclpy.serialization import deserialize_message
+        try:
+            msg = deserialize_message(raw, JointState)
+        except Exception as err:  # noqa: BLE001 - a malformed serialisation is bad input, not a crash
+            self._warn(f'joint state rejected: not a sensor_msgs/JointState ({err})', key='joint_state')
+            return
+        self._on_joint_state(msg)
 
     def _on_joint_state(self, msg: JointState):
         try:
@@ -351,13 +375,18 @@ class PolicyNode(Node):
     def _set_points(self, points: list):
         """A new point list (latest wins): starts, re-plans, or waits for the next rev/reset."""
         same = len(points) == len(self.points) and all(np.linalg.norm(a - b) < 1e-6 for a, b in zip(points, self.points))
-        if same and self.pending_points is None:
-            return
         new = len(points) != len(self.points) or any(
             np.linalg.norm(a - b) > self.cfg.retarget_m for a, b in zip(points, self.points))
+        if not new:
+            self.track.add(time.monotonic(), np.stack(points))  # a point that stops is seen stopping
+        if same and self.pending_points is None:
+            return
         if new:
             self.passed = [False] * len(points)
             self.ks = [None] * len(points)
+            self.track.clear()
+            self.track.add(time.monotonic(), np.stack(points))
+            self.stream.stop_following()
             self.get_logger().info(f'referring points: {[np.round(p, 3).tolist() for p in points]}')
         self.points = list(points)
         self.status.note = ''
@@ -516,8 +545,9 @@ class PolicyNode(Node):
                 target = self._hold_target()  # the first plan is coming: hold where the arm is
             else:
                 self.dry_ticks += int(self.planner.busy)
+            pose = None if target is None else self._streamed_pose(target)
         if target is not None:
-            self._publish_target(target)
+            self._publish_target(target, pose)
         self._feed()
 
     def _feed(self):
@@ -600,22 +630,37 @@ class PolicyNode(Node):
         if result.segment is not None:
             self.last_step_ms = 1000.0 * result.seconds
             (self.splice_seconds if req.kind == 'splice' else self.step_seconds).append(result.seconds)
+        follow = self._follow_weights(result)
         if req.kind == 'reset' or (req.kind == 'splice' and (req.seq is None or self.stream.last is None)):
             self.stream.clear()
             self.pass_at = {}
-            self.stream.push(result.chunk)
+            self.stream.push(result.chunk, follow)
         elif req.kind == 'splice':
             if result.chunk:
                 self.pass_at = {seq: j for seq, j in self.pass_at.items() if seq <= req.seq}
-            self.stream.splice(req.seq, result.chunk)
+            self.stream.splice(req.seq, result.chunk, follow)
         else:
-            self.stream.push(result.chunk)
+            self.stream.push(result.chunk, follow)
         segment = result.segment
         if segment is not None:
             self._watch_anchor(segment, result.chunk)
             self.step_index = int(segment.i)
             self.ks = list(getattr(segment, 'ks', [segment.k]))
-            self._publish_plan(segment)
+            self._plan_to_show = segment   # anchors and markers go out from the executor, not
+            self._show_plan.trigger()      # from the stream thread that collected it (_feed)
+
+    def _follow_weights(self, result):
+        """The follow entries of each target of a plan (rev_ros.rollout.point_follow), or None."""
+        if not self.cfg.follow_moving_points or result.segment is None or not result.chunk:
+            return None
+        return follow_weights(result.segment, [pose for pose, _ in result.chunk])
+
+    def _streamed_pose(self, target):
+        """The pose a target goes out with now: moved with a moving point it follows."""
+        if not target.follow or not self.cfg.follow_moving_points:
+            return target.pose
+        return shifted(target.pose, follow_offset(target.follow, self.track, time.monotonic(),
+                                                  self.cfg.point_lead_s, self.cfg.follow_max_offset_m))
 
     def _watch_anchor(self, segment, chunk):
         """A point whose anchor ends this segment is passed once that target has been streamed."""
@@ -635,9 +680,10 @@ class PolicyNode(Node):
         return Target(self.tcp_pose.copy(), self.gripper_m, -1)
 
     # ---- outputs ------------------------------------------------------------------------
-    def _publish_target(self, target):
+    def _publish_target(self, target, pose=None):
         stamp = self.get_clock().now().to_msg()
-        self.target_pub.publish(pose7_to_pose_stamped(target.pose, self.cfg.base_frame, stamp))
+        pose = target.pose if pose is None else pose
+        self.target_pub.publish(pose7_to_pose_stamped(pose, self.cfg.base_frame, stamp))
         self.gripper_pub.publish(Float64(data=float(target.opening_m)))
 
     def _on_early_anchors(self, anchors, _ks):
@@ -649,6 +695,13 @@ class PolicyNode(Node):
             self._early_anchors = np.asarray(anchors)[:, :7].copy()
         except Exception:  # noqa: BLE001 - e.g. the node is shutting down
             self._early_anchors = None
+
+    def _on_show_plan(self):
+        """Executor: publish the anchors and markers of the plan collected last (outside the
+        stream lock: building a MarkerArray with the tcp trace takes milliseconds)."""
+        segment, self._plan_to_show = self._plan_to_show, None
+        if segment is not None:
+            self._publish_plan(segment)
 
     def _publish_plan(self, segment):
         stamp = self.get_clock().now().to_msg()

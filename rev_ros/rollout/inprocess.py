@@ -11,6 +11,7 @@ The controller protocol (duck-typed)::
 
     controller.reset(obs)                    # once, after the world reset
     controller.next_chunk(obs) -> [(pose7, gripper_opening_m), ...]   # [] = done
+    controller.live_target(m, pose7, t_s) -> pose7   # optional: target m of the chunk as issued at t_s
 
 `obs` is a SimObservation rendered fresh at the chunk boundary.
 """
@@ -220,6 +221,7 @@ def run_episode(world, controller, servo, seed: int, *, max_steps: int | None = 
     if point is not None and hasattr(controller, 'set_referring_point'):
         controller.set_referring_point(point)
     track = _Track(world, point, extra_points)
+    live = getattr(controller, 'live_target', None)  # a target as streamed now (a moving point followed)
     steps = 0
     def limit():
         return max_steps + int(getattr(controller, 'added_steps', 0))
@@ -230,9 +232,11 @@ def run_episode(world, controller, servo, seed: int, *, max_steps: int | None = 
             break
         if on_chunk is not None:
             on_chunk(chunk, obs)
-        for pose7, opening in chunk:
+        for m, (pose7, opening) in enumerate(chunk):
             if steps >= limit():
                 break
+            if live is not None:
+                pose7 = live(m, pose7, world.time_s)
             track.target(pose7, opening)
             _hold_target(world, servo, pose7, opening, substeps, rec, track)
             steps += 1

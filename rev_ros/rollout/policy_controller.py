@@ -24,14 +24,16 @@ Moving points (beyond the paper): when the caller says when each position was se
 there, by constant velocity: p + v * (t_chunk - t_seen + (k - i) * (N2 - 1) * dt + point_lead_s),
 v from the positions seen in the last `point_track_s` s, the shift capped at
 `max_point_lead_m`. The policy is told the led position for that step only; a reached point
-keeps the position its anchor was planned at.
+keeps the position its anchor was planned at. Where the point then goes differs from the lead
+(a point at slot 1 is planned before any of its motion was seen), the targets around its anchor
+follow it when they are streamed (`live_target`, rev_ros.rollout.point_follow).
 """
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
 from rev_ros.arm import robot
+from rev_ros.rollout.point_follow import PointTrack, follow_offset, follow_weights, shifted
 
 
 @dataclass
@@ -51,6 +53,9 @@ class ControllerConfig:
             servo behind its targets), s.
         point_track_s: window of the velocity estimate, s.
         max_point_lead_m: cap of the lead shift, m.
+        follow_moving_points: shift the targets around a moving point's anchor to where the
+            point is when they are streamed (rev_ros.rollout.point_follow).
+        follow_max_offset_m: cap of that shift, m.
     """
 
     open_opening_m: float = robot.GRIPPER_MAX_M
@@ -65,6 +70,8 @@ class ControllerConfig:
     point_lead_s: float = 0.1
     point_track_s: float = 0.5
     max_point_lead_m: float = 0.15
+    follow_moving_points: bool = True
+    follow_max_offset_m: float = 0.08
 
 
 def opening_to_binary(opening_m: float) -> float:
@@ -96,7 +103,8 @@ class PolicyController:
         self.referring_points = []
         self._kin = None
         self._max_qd = None
-        self._seen = deque()  # (t s, (M, 3) points) as given, for the velocity of moving points
+        self.track = PointTrack()  # the positions given with their times (moving points)
+        self._follow = []          # per target of the last chunk: the points it follows
 
     @property
     def referring_point(self):
@@ -107,6 +115,7 @@ class PolicyController:
         """Start an episode from the observed tcp pose (SimObservation-like: tcp_pose, gripper_m)."""
         self.policy.reset(np.asarray(obs.tcp_pose, dtype=float), opening_to_binary(obs.gripper_m))
         self.last_segment = None
+        self._follow = []
         self.added_steps = 0  # targets added by time scaling this episode (they extend its time limit)
         if self.referring_points:
             self.set_referring_points(self.referring_points)
@@ -131,22 +140,15 @@ class PolicyController:
 
     def _track(self, outcome: str, t: float | None) -> None:
         """Keep the positions seen over the last point_track_s s of the same list."""
+        self.track.window_s = self.cfg.point_track_s
         if t is None or not self.referring_points or outcome != 'retargeted':
-            self._seen.clear()
-        if t is None or not self.referring_points:
-            return
-        self._seen.append((float(t), np.stack(self.referring_points)))
-        while len(self._seen) > 2 and self._seen[-1][0] - self._seen[1][0] >= self.cfg.point_track_s:
-            self._seen.popleft()
+            self.track.clear()
+        if t is not None and self.referring_points:
+            self.track.add(t, np.stack(self.referring_points))
 
     def point_velocity(self) -> np.ndarray | None:
         """(M, 3) velocity of the points, m/s, from the positions seen (None: too few, < 50 ms)."""
-        if len(self._seen) < 2:
-            return None
-        (t0, p0), (t1, p1) = self._seen[0], self._seen[-1]
-        if t1 - t0 < 0.05 or p0.shape != p1.shape:
-            return None
-        return (p1 - p0) / (t1 - t0)
+        return self.track.velocity()
 
     def _led_points(self, obs) -> list | None:
         """The points shifted to where they will be when the arm reaches their anchors, or None
@@ -157,7 +159,7 @@ class PolicyController:
         if v is None or t_chunk is None or ks is None or n2 is None or getattr(pol, '_restart', False) \
                 or len(ks) != len(self.referring_points):
             return None
-        i, t_seen = pol.i, self._seen[-1][0]
+        i, t_seen = pol.i, self.track.seen[-1][0]
         led = []
         for j, p in enumerate(self.referring_points):
             k = ks[j]
@@ -198,7 +200,18 @@ class PolicyController:
                 self.policy.set_referring_points(self.referring_points, new=False)
         self.last_segment = segment
         chunk = [(pose.copy(), self._opening(g)) for pose, g in zip(segment.poses[1:], segment.gripper[1:])]
-        return self._scaled(segment, chunk, getattr(obs, 'q6', None))
+        chunk = self._scaled(segment, chunk, getattr(obs, 'q6', None))
+        self._follow = follow_weights(segment, [p for p, _ in chunk]) if self.cfg.follow_moving_points else []
+        return chunk
+
+    def live_target(self, m: int, pose7, t: float) -> np.ndarray:
+        """Target m of the last chunk as streamed at time t (s, the clock of the times given with
+        the points): moved to follow a moving point near its anchor (rev_ros.rollout.point_follow),
+        else pose7 itself."""
+        if not self.cfg.follow_moving_points or m >= len(self._follow) or not self._follow[m]:
+            return pose7
+        return shifted(pose7, follow_offset(self._follow[m], self.track, t, self.cfg.point_lead_s,
+                                            self.cfg.follow_max_offset_m))
 
     def _scaled(self, segment, chunk, q6):
         """Time-scale `chunk` when its segment ends or starts at a referring anchor."""

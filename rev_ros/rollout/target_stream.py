@@ -23,11 +23,14 @@ import numpy as np
 
 @dataclass
 class Target:
-    """One streamed target: pose (7,) x y z qx qy qz qw (m), gripper opening (m), sequence number."""
+    """One streamed target: pose (7,) x y z qx qy qz qw (m), gripper opening (m), sequence number,
+    and the moving points it follows when it is streamed ((j, w, anchor_xyz) entries,
+    rev_ros.rollout.point_follow; () for none)."""
 
     pose: np.ndarray
     opening_m: float
     seq: int
+    follow: tuple = ()
 
 
 def _smoothstep(u: float) -> float:
@@ -56,11 +59,17 @@ class TargetStream:
         """Drop every queued target (the stream stops until new ones are pushed)."""
         self.queue.clear()
 
-    def push(self, chunk) -> None:
-        """Append [(pose7, opening_m), ...]."""
-        for pose, opening in chunk:
-            self.queue.append(Target(np.asarray(pose, dtype=float), float(opening), self._next_seq))
+    def push(self, chunk, follow=None) -> None:
+        """Append [(pose7, opening_m), ...] (`follow`: the follow entries of each, or None)."""
+        for m, (pose, opening) in enumerate(chunk):
+            entries = follow[m] if follow is not None and m < len(follow) else ()
+            self.queue.append(Target(np.asarray(pose, dtype=float), float(opening), self._next_seq, entries))
             self._next_seq += 1
+
+    def stop_following(self) -> None:
+        """Queued targets follow no point any more (their list was replaced)."""
+        for target in self.queue:
+            target.follow = ()
 
     def pop(self) -> Target | None:
         """The next target to stream (None when the queue is empty)."""
@@ -75,8 +84,9 @@ class TargetStream:
             return self.queue[min(max(int(ahead), 0), len(self.queue) - 1)]
         return self.last
 
-    def splice(self, seq: int, chunk) -> int:
-        """Continue after target `seq` with `chunk` (planned from that target's pose).
+    def splice(self, seq: int, chunk, follow=None) -> int:
+        """Continue after target `seq` with `chunk` (planned from that target's pose; `follow`:
+        the follow entries of each of its targets, or None).
 
         Returns:
             How many targets of `chunk` were skipped because their time had already passed.
@@ -86,6 +96,8 @@ class TargetStream:
         kept = [t for t in self.queue if t.seq <= seq]
         old = [t.pose for t in self.queue if t.seq > seq]
         streamed_since = 0 if kept or self.last is None else max(0, self.last.seq - seq)
+        if follow is not None:
+            follow = list(follow)[streamed_since:] if len(chunk) > streamed_since else list(follow)[-1:]
         chunk = list(chunk)[streamed_since:] or [chunk[-1]]
         start = kept[-1].pose if kept else (self.last.pose if self.last is not None else chunk[0][0])
         anchor = next(m for m, (p, _) in enumerate(chunk) if np.array_equal(p, chunk[-1][0]))
@@ -96,5 +108,5 @@ class TargetStream:
             o = old[m] if m < len(old) else (old[-1] if old else start)
             w = 1.0 if m >= length - 1 else _smoothstep((m + 1) / length)
             blended.append((_blend(o, np.asarray(pose, dtype=float), w) if w < 1.0 else pose, opening))
-        self.push(blended)
+        self.push(blended, follow)
         return streamed_since
