@@ -163,4 +163,6 @@ def test_live_parameters_change_behaviour_and_read_only_are_refused():
         node.destroy_node()
         rclpy.shutdown(context=context)
         stop_processes(proc)
-    assert 'Traceback' not in proc.stdout.read()
+    out = proc.stdout.read()
+    assert 'Traceback' not in out
+    assert 'the arm has stood still' in out, 'the resync of an arm that does not follow was not logged'

@@ -358,7 +358,7 @@ class ArmServo:
     def _cycle_status(self, stale: bool, now_s: float):
         """Status of this cycle: tracking status, else braking, else a recent rejection, else holding."""
         if self.resyncing:
-            return STATUS_RESYNCING, self._resync_message
+            return STATUS_RESYNCING, self.resync_message
         if not stale:
             return self.status, self.message
         age = '' if self.last_stamp is None else f' (last target {now_s - self.last_stamp:.2f} s ago)'
@@ -428,6 +428,11 @@ class ArmServo:
         `reason` while braking; the next accepted target resumes tracking."""
         if self.last_stamp is not None:
             self._source_lost = str(reason)
+
+    @property
+    def resync_message(self) -> str:
+        """Why and how far the last resync ramps the command ('' before any)."""
+        return self._resync_message
 
     def resync(self, q_measured, reason: str = 'resync') -> None:
         """Ramp the command from its current state to measured joints (6,) rad within the limits;

@@ -202,7 +202,7 @@ class IkNode(Node):
         except MessageError as err:
             self._warn(f'ignoring joint state: {err}')
             return
-        was_started = self.started
+        was_started, was_resyncing = self.started, self.servo.resyncing
         verdict = self.servo.observe_joints(q, self._now())
         if not verdict.accepted:
             self._warn(f'ignoring joint state: {verdict.reason}')
@@ -214,6 +214,8 @@ class IkNode(Node):
         elif verdict.jumped:
             # an ordinary /sim/reset or a restarted driver: expected, so INFO (the status says it too)
             self.get_logger().info(f'measured {verdict.reason}; the command ramps, it does not jump')
+        elif self.servo.resyncing and not was_resyncing:  # e.g. an arm that stands still away from its command
+            self.get_logger().info(self.servo.resync_message)
 
     def _watch_target_liveliness(self) -> None:
         """Watch the DDS liveliness of liveliness_topic's publishers (see target_liveliness_s).
