@@ -22,6 +22,7 @@ Example::
 import faulthandler
 import signal
 import sys
+import threading
 
 STOP_DEADLINE_S = 15.0  # clean-up normally takes well under 2 s; a stopped thread is joined for 5 s at most
 
@@ -47,3 +48,24 @@ def arm_stop_deadline(timeout_s: float = STOP_DEADLINE_S) -> None:
 def disarm_stop_deadline() -> None:
     """Cancel a pending `arm_stop_deadline` (the clean-up finished)."""
     faulthandler.cancel_dump_traceback_later()
+
+
+class StopRequest:
+    """SIGINT / SIGTERM handler that only sets `event` (the spin loop polls it) and, at the first
+    signal, arms the stop deadline (`deadline_s`; None or <= 0: none).
+
+    It stays installed until the process ends, so a second Ctrl-C during the shutdown does not
+    interrupt the clean-up. Installed only from the main thread (Python's rule for handlers).
+    """
+
+    def __init__(self, deadline_s: float = STOP_DEADLINE_S):
+        self.event = threading.Event()
+        self.deadline_s = deadline_s
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, self._on_signal)
+
+    def _on_signal(self, _signum, _frame) -> None:
+        if not self.event.is_set():
+            arm_stop_deadline(self.deadline_s)
+        self.event.set()

@@ -9,7 +9,6 @@ Serves      /sim/reset (std_srvs/Trigger): rebuild the world for the current `ta
 Physics runs in real time: each tick runs the steps that wall time asks for (bounded catch-up).
 """
 import dataclasses
-import signal
 import sys
 import threading
 import time
@@ -33,7 +32,7 @@ from rev_msgs_py.image import numpy_to_image
 from rev_msgs_py.joint_state import build_joint_state
 from rev_msgs_py.status import make_status
 from rev_msgs_py.time import seconds_to_stamp
-from rev_msgs_py.stop_watch import STOP_DEADLINE_S, arm_stop_deadline, disarm_stop_deadline, enable_stack_dumps
+from rev_msgs_py.stop_watch import STOP_DEADLINE_S, StopRequest, disarm_stop_deadline, enable_stack_dumps
 from sim_bridge.bridge_config import SimBridgeConfig
 from sim_bridge.command import ARM_NAMES, CommandError, check_command
 from sim_bridge.description import DescriptionPublisher
@@ -259,26 +258,15 @@ def main(args=None) -> int:
     # under a running callback ('Unable to convert call argument' in _take_subscription).
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     enable_stack_dumps()  # kill -USR1 <pid>: every thread's Python stack on stderr
-    stop = threading.Event()
-    if threading.current_thread() is threading.main_thread():  # kept until the process ends
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, lambda _signum, _frame: _request_stop(stop))
+    stop = StopRequest(STOP_DEADLINE_S)  # kept until the process ends
     node = None
     try:
         node = SimBridgeNode()
-        _spin_until(node, stop)
+        _spin_until(node, stop.event)
     finally:
         _close_quietly(node)
         disarm_stop_deadline()
     return 0
-
-
-def _request_stop(stop: threading.Event) -> None:
-    """Signal handler: stop the spin loop; a clean-up still running STOP_DEADLINE_S later prints
-    the stacks and exits 1 (rev_msgs_py.stop_watch)."""
-    if not stop.is_set():
-        arm_stop_deadline(STOP_DEADLINE_S)
-    stop.set()
 
 
 def _spin_until(node: Node, stop: threading.Event, poll_s: float = 0.1) -> None:

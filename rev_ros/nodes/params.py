@@ -6,7 +6,7 @@ sim_bridge uses too.
 import dataclasses
 import sys
 
-from rev_msgs_py.stop_watch import STOP_DEADLINE_S, arm_stop_deadline, disarm_stop_deadline, enable_stack_dumps
+from rev_msgs_py.stop_watch import STOP_DEADLINE_S, StopRequest, disarm_stop_deadline, enable_stack_dumps
 
 
 def wants_help(argv=None) -> bool:
@@ -62,7 +62,7 @@ def run_node(name: str, description: str, config, make_node, args=None, on_exit=
         return 0
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     enable_stack_dumps()
-    stop = _StopRequest(stop_deadline_s)
+    stop = StopRequest(stop_deadline_s)
     node = None
     try:
         from rev_msgs_py.executors import executor_kind
@@ -83,29 +83,7 @@ def run_node(name: str, description: str, config, make_node, args=None, on_exit=
     return 0
 
 
-class _StopRequest:
-    """SIGINT / SIGTERM handler that only sets a flag (the spin loop polls it).
-
-    It stays installed until the process ends, so a second Ctrl-C during the shutdown does not
-    interrupt the clean-up. The first signal arms the stop deadline (see run_node).
-    """
-
-    def __init__(self, deadline_s: float = STOP_DEADLINE_S):
-        import signal
-        import threading
-        self.event = threading.Event()
-        self.deadline_s = deadline_s
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                signal.signal(sig, self._on_signal)
-
-    def _on_signal(self, _signum, _frame) -> None:
-        if not self.event.is_set():
-            arm_stop_deadline(self.deadline_s)
-        self.event.set()
-
-
-def _spin_until(node, stop: '_StopRequest', kind=None, poll_s: float = 0.1) -> None:
+def _spin_until(node, stop: StopRequest, kind=None, poll_s: float = 0.1) -> None:
     """Spin `node` until a stop is requested or the context goes away (ExternalShutdown)."""
     from rclpy.executors import ExternalShutdownException
     from rev_msgs_py.executors import make_executor
