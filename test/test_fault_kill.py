@@ -24,6 +24,7 @@ def test_kill_9_mid_motion(tmp_path, victim):
     print(victim, {k: v for k, v in result.items() if k not in ('logs', 'problems')})
     _print_node_logs(tmp_path)  # pytest shows them when an assertion below fails
     commands = result['commands']
+    assert not any(result['problems'].values()), result['problems']  # a traceback first: it explains the rest
     assert {k: commands[k] for k in VIOLATION_KEYS} == {k: 0 for k in VIOLATION_KEYS}, commands
     if victim == 'sim_reset':  # the arm teleported home while ik_node held elsewhere
         assert 'reset to task' in result['reset_reply'] and 'ramping the command' in result['resync_status']
@@ -36,7 +37,6 @@ def test_kill_9_mid_motion(tmp_path, victim):
         assert result['restart_jump_rad'] < 0.01, 'a restarted ik_node must start where the arm is'
     assert result['recovered'], f'tcp {1000 * result["tracking_error_m"]:.1f} mm off the circle'
     assert all(code == 0 for code in result['exit_codes'].values()), result['exit_codes']
-    assert not any(result['problems'].values()), result['problems']
 
 
 def _print_node_logs(folder, lines: int = 15) -> None:
