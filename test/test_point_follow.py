@@ -42,6 +42,10 @@ def test_the_track_predicts_by_constant_velocity_and_stops_extrapolating():
     one = PointTrack()
     one.add(0.0, [p0])
     assert one.velocity() is None and one.where(0, 1.0) is None  # seen once: no velocity
+    empty = PointTrack()  # an empty list (a nav_msgs/Path without poses) is a list too
+    empty.add(0.0, [])
+    empty.add(0.1, [])
+    assert empty.velocity().shape == (0, 3) and empty.where(0, 0.2) is None
 
 
 def test_weights_rise_to_the_anchor_hold_through_the_dwell_and_fall_over_the_next_segment():

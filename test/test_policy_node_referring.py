@@ -291,6 +291,22 @@ def test_6_a_long_path_is_rejected_and_the_points_stay(user):
     assert _values(fake).get('referring_points') == before
 
 
+def test_6_an_empty_path_clears_the_points_twice_and_the_node_streams_on(user):
+    """A nav_msgs/Path without poses is an empty list: it clears the points; a second one (the
+    same empty list) must not crash the node either (it did, in the moving-point track)."""
+    proc, fake = user
+    _restart(fake)
+    fake.point_pub.publish(make_point_stamped(np.array([0.28, 0.05, 0.2])))
+    assert fake.spin_until(lambda: _values(fake).get('referring_points') not in ('', None), 10.0)
+    fake.publish_path(np.zeros((0, 3)))
+    assert fake.spin_until(lambda: _values(fake).get('referring_points') in ('', None), 10.0), _values(fake)
+    fake.publish_path(np.zeros((0, 3)))
+    fake.spin_for(0.5)
+    assert proc.poll() is None, 'policy_node died of an empty path'
+    t0 = time.monotonic()
+    assert fake.spin_until(lambda: fake.targets_since(t0) >= 5, 10.0) or _values(fake).get('state') == 'done'
+
+
 def test_7_arm_side_gone_holds_and_a_jump_restarts(user):
     proc, fake = user
     point = np.array([0.24, 0.0, 0.22])

@@ -378,14 +378,14 @@ class PolicyNode(Node):
         new = len(points) != len(self.points) or any(
             np.linalg.norm(a - b) > self.cfg.retarget_m for a, b in zip(points, self.points))
         if not new:
-            self.track.add(time.monotonic(), np.stack(points))  # a point that stops is seen stopping
+            self.track.add(time.monotonic(), points)  # a point that stops is seen stopping
         if same and self.pending_points is None:
             return
         if new:
             self.passed = [False] * len(points)
             self.ks = [None] * len(points)
             self.track.clear()
-            self.track.add(time.monotonic(), np.stack(points))
+            self.track.add(time.monotonic(), points)
             self.stream.stop_following()
             self.get_logger().info(f'referring points: {[np.round(p, 3).tolist() for p in points]}')
         self.points = list(points)

@@ -50,7 +50,7 @@ class PointTrack:
         self.seen.clear()
 
     def add(self, t: float, points) -> None:
-        """Points (M, 3), m, seen at time t, s (any clock, the same for every call)."""
+        """Points (M, 3), m, seen at time t, s (any clock, the same for every call); M may be 0."""
         self.seen.append((float(t), np.asarray(points, dtype=float).reshape(-1, 3).copy()))
         while len(self.seen) > 2 and self.seen[-1][0] - self.seen[1][0] >= self.window_s:
             self.seen.popleft()
