@@ -27,10 +27,7 @@ from collections import deque
 
 import numpy as np
 
-
-def _smoothstep(u: float) -> float:
-    u = min(max(u, 0.0), 1.0)
-    return u * u * (3.0 - 2.0 * u)
+from rev_ros.rollout.target_stream import smoothstep
 
 
 class PointTrack:
@@ -95,9 +92,9 @@ def follow_weights(segment, poses) -> list:
         if k is None:
             continue
         if k == segment.i + 1:
-            ws = [1.0 if m >= arrive else _smoothstep((m + 1) / (arrive + 1)) for m in range(n)]
+            ws = [1.0 if m >= arrive else smoothstep((m + 1) / (arrive + 1)) for m in range(n)]
         elif k == segment.i:
-            ws = [1.0 - _smoothstep((m + 1) / n) for m in range(n)]
+            ws = [1.0 - smoothstep((m + 1) / n) for m in range(n)]
         else:
             continue
         xyz = anchors[k, :3].copy()

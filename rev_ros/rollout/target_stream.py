@@ -33,7 +33,9 @@ class Target:
     follow: tuple = ()
 
 
-def _smoothstep(u: float) -> float:
+def smoothstep(u: float) -> float:
+    """3u^2 - 2u^3 for u in [0, 1]: 0 and 1 at the ends, flat at both (the blend weights here and
+    in rev_ros.rollout.point_follow)."""
     return u * u * (3.0 - 2.0 * u)
 
 
@@ -106,7 +108,7 @@ class TargetStream:
         blended = []
         for m, (pose, opening) in enumerate(chunk):
             o = old[m] if m < len(old) else (old[-1] if old else start)
-            w = 1.0 if m >= length - 1 else _smoothstep((m + 1) / length)
+            w = 1.0 if m >= length - 1 else smoothstep((m + 1) / length)
             blended.append((_blend(o, np.asarray(pose, dtype=float), w) if w < 1.0 else pose, opening))
         self.push(blended, follow)
         return streamed_since
