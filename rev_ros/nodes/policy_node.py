@@ -38,6 +38,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped, PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import Empty, Float64
 from std_srvs.srv import Trigger
@@ -275,7 +276,6 @@ class PolicyNode(Node):
         if now - self._joint_read_time < JOINT_STATE_PERIOD_S:
             return
         self._joint_read_time = now
-        from rclpy.serialization import deserialize_message
         try:
             msg = deserialize_message(raw, JointState)
         except Exception as err:  # noqa: BLE001 - a malformed serialisation is bad input, not a crash
@@ -318,7 +318,6 @@ class PolicyNode(Node):
 
     def _on_path_bytes(self, raw: bytes):
         """A referring path as CDR bytes: sized up before it becomes Python objects."""
-        from rclpy.serialization import deserialize_message
         limit = PATH_BYTES_PER_POSE * (self.cfg.max_path_points + 1)
         if len(raw) > limit:
             self._reject_path(f'referring path rejected: {len(raw)} bytes, more than max_path_points '
@@ -377,15 +376,14 @@ class PolicyNode(Node):
         same = len(points) == len(self.points) and all(np.linalg.norm(a - b) < 1e-6 for a, b in zip(points, self.points))
         new = len(points) != len(self.points) or any(
             np.linalg.norm(a - b) > self.cfg.retarget_m for a, b in zip(points, self.points))
-        if not new:
-            self.track.add(time.monotonic(), points)  # a point that stops is seen stopping
+        if new:
+            self.track.clear()
+        self.track.add(time.monotonic(), points)  # also a repeated position: a point that stops is seen stopping
         if same and self.pending_points is None:
             return
         if new:
             self.passed = [False] * len(points)
             self.ks = [None] * len(points)
-            self.track.clear()
-            self.track.add(time.monotonic(), points)
             self.stream.stop_following()
             self.get_logger().info(f'referring points: {[np.round(p, 3).tolist() for p in points]}')
         self.points = list(points)
@@ -547,7 +545,7 @@ class PolicyNode(Node):
                 self.dry_ticks += int(self.planner.busy)
             pose = None if target is None else self._streamed_pose(target)
         if target is not None:
-            self._publish_target(target, pose)
+            self._publish_target(pose, target.opening_m)
         self._feed()
 
     def _feed(self):
@@ -680,11 +678,10 @@ class PolicyNode(Node):
         return Target(self.tcp_pose.copy(), self.gripper_m, -1)
 
     # ---- outputs ------------------------------------------------------------------------
-    def _publish_target(self, target, pose=None):
+    def _publish_target(self, pose7, opening_m: float):
         stamp = self.get_clock().now().to_msg()
-        pose = target.pose if pose is None else pose
-        self.target_pub.publish(pose7_to_pose_stamped(pose, self.cfg.base_frame, stamp))
-        self.gripper_pub.publish(Float64(data=float(target.opening_m)))
+        self.target_pub.publish(pose7_to_pose_stamped(pose7, self.cfg.base_frame, stamp))
+        self.gripper_pub.publish(Float64(data=float(opening_m)))
 
     def _on_early_anchors(self, anchors, _ks):
         """Planner thread: publish rev/anchors as soon as the global head is done (the local head
