@@ -104,7 +104,8 @@ class PolicyController:
         self._kin = None
         self._max_qd = None
         self.track = PointTrack()  # the positions given with their times (moving points)
-        self._follow = []          # per target of the last chunk: the points it follows
+        self._chunk_poses = []     # target poses of the last chunk
+        self._follow = None        # per target of it, the points it follows (made by live_target)
 
     @property
     def referring_point(self):
@@ -115,7 +116,7 @@ class PolicyController:
         """Start an episode from the observed tcp pose (SimObservation-like: tcp_pose, gripper_m)."""
         self.policy.reset(np.asarray(obs.tcp_pose, dtype=float), opening_to_binary(obs.gripper_m))
         self.last_segment = None
-        self._follow = []
+        self._chunk_poses, self._follow = [], None
         self.added_steps = 0  # targets added by time scaling this episode (they extend its time limit)
         if self.referring_points:
             self.set_referring_points(self.referring_points)
@@ -201,14 +202,19 @@ class PolicyController:
         self.last_segment = segment
         chunk = [(pose.copy(), self._opening(g)) for pose, g in zip(segment.poses[1:], segment.gripper[1:])]
         chunk = self._scaled(segment, chunk, getattr(obs, 'q6', None))
-        self._follow = follow_weights(segment, [p for p, _ in chunk]) if self.cfg.follow_moving_points else []
+        self._chunk_poses, self._follow = [p for p, _ in chunk], None
         return chunk
 
     def live_target(self, m: int, pose7, t: float) -> np.ndarray:
         """Target m of the last chunk as streamed at time t (s, the clock of the times given with
         the points): moved to follow a moving point near its anchor (rev_ros.rollout.point_follow),
-        else pose7 itself."""
-        if not self.cfg.follow_moving_points or m >= len(self._follow) or not self._follow[m]:
+        else pose7 itself. (policy_node streams with its own copy of the weights, so the planner
+        never makes them.)"""
+        if not self.cfg.follow_moving_points or self.last_segment is None:
+            return pose7
+        if self._follow is None:
+            self._follow = follow_weights(self.last_segment, self._chunk_poses)
+        if m >= len(self._follow) or not self._follow[m]:
             return pose7
         return shifted(pose7, follow_offset(self._follow[m], self.track, t, self.cfg.point_lead_s,
                                             self.cfg.follow_max_offset_m))
