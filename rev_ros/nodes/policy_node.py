@@ -62,6 +62,7 @@ from rev_ros.rollout.observation import LiveObservation
 from rev_ros.rollout.periodic import PeriodicThread, refused_scheduling
 from rev_ros.rollout.planner_thread import PlannerThread
 from rev_ros.rollout.point_follow import PointTrack, follow_offset, follow_weights, shifted
+from rev_ros.rollout.point_passes import PointPasses
 from rev_ros.rollout.target_stream import TargetStream
 
 NAME = 'policy_node'
@@ -193,7 +194,8 @@ class PolicyNode(Node):
         self.episode_active = False
         self.points = []              # referring points in order (base_frame, m)
         self.ks = []                  # their slots, from the last plan
-        self.passed = []              # True once the point's anchor has been streamed
+        self.passes = PointPasses()   # which points the stream has passed (their anchors streamed)
+        self._asked_generation = 0    # passes.generation when the request in flight was submitted
         self.pending_points = None    # newest list not yet handed to the planner (coalesced)
         self.pending_new = False      # some message since the last splice made that list a new one
         self.pending_t = None         # when that list arrived (monotonic s: the lead of moving points)
@@ -203,7 +205,6 @@ class PolicyNode(Node):
         self.ik_seen = False
         self._reset_wanted = False    # a reset request waits for the planner
         self._streaming = False       # a target went out since the episode (re)started
-        self.pass_at = {}             # target seq -> index of the point whose anchor it is
         self.step_index = 0
         self.last_step_ms = 0.0
         self.last_replan_ms = 0.0    # new points -> their plan collected, the last time
@@ -382,7 +383,7 @@ class PolicyNode(Node):
         if same and self.pending_points is None:
             return
         if new:
-            self.passed = [False] * len(points)
+            self.passes.new_list(len(points))
             self.ks = [None] * len(points)
             self.stream.stop_following()
             self.get_logger().info(f'referring points: {[np.round(p, 3).tolist() for p in points]}')
@@ -407,7 +408,8 @@ class PolicyNode(Node):
         return resp
 
     def _on_clear(self, _req, resp):
-        self.points, self.ks, self.passed = [], [], []
+        self.points, self.ks = [], []
+        self.passes.new_list(0)
         self.status.note = ''
         if self.episode_active:
             self.pending_points = []
@@ -426,7 +428,7 @@ class PolicyNode(Node):
         self.planner.invalidate()
         self.stream.clear()
         self.pending_points, self.pending_new, self.restart_reason = None, False, ''
-        self.passed = [False] * len(self.points)
+        self.passes.new_list(len(self.points))
         self.tcp_trace = []
         self.step_index = 0
         self.episode_active = True
@@ -516,7 +518,7 @@ class PolicyNode(Node):
         if not len(self.stream) and self.planner.done and not self.planner.busy and self.pending_points is None:
             self.episode_active = False
             self.status.state = 'done'
-            if self.points and not all(self.passed):
+            if self.points and not self.passes.all_passed:
                 self.status.note = 'referring point kept for the next rev/reset'
             self.get_logger().info('episode finished: last anchor reached')
             return
@@ -536,9 +538,7 @@ class PolicyNode(Node):
             target = self.stream.pop()
             if target is not None:
                 self._streaming = True
-                j = self.pass_at.pop(target.seq, None)
-                if j is not None and j < len(self.passed):
-                    self.passed[j] = True
+                self.passes.streamed(target.seq)
             elif self.planner.busy and not self._streaming:
                 target = self._hold_target()  # the first plan is coming: hold where the arm is
             else:
@@ -578,6 +578,7 @@ class PolicyNode(Node):
         if self.planner.busy:
             return
         now = time.monotonic()
+        self._asked_generation = self.passes.generation  # its anchors count only for this list
         if self._reset_wanted:
             self._reset_wanted = False
             self.planner.submit(self._observation(), 'reset', points=self.points)
@@ -631,17 +632,17 @@ class PolicyNode(Node):
         follow = self._follow_weights(result)
         if req.kind == 'reset' or (req.kind == 'splice' and (req.seq is None or self.stream.last is None)):
             self.stream.clear()
-            self.pass_at = {}
+            self.passes.forget_all()
             self.stream.push(result.chunk, follow)
         elif req.kind == 'splice':
             if result.chunk:
-                self.pass_at = {seq: j for seq, j in self.pass_at.items() if seq <= req.seq}
+                self.passes.forget_after(req.seq)
             self.stream.splice(req.seq, result.chunk, follow)
         else:
             self.stream.push(result.chunk, follow)
         segment = result.segment
         if segment is not None:
-            self._watch_anchor(segment, result.chunk)
+            self.passes.watch(segment, result.chunk, self.stream.queue, self._asked_generation)
             self.step_index = int(segment.i)
             self.ks = list(getattr(segment, 'ks', [segment.k]))
             self._plan_to_show = segment   # anchors and markers go out from the executor, not
@@ -659,18 +660,6 @@ class PolicyNode(Node):
             return target.pose
         return shifted(target.pose, follow_offset(target.follow, self.track, time.monotonic(),
                                                   self.cfg.point_lead_s, self.cfg.follow_max_offset_m))
-
-    def _watch_anchor(self, segment, chunk):
-        """A point whose anchor ends this segment is passed once that target has been streamed."""
-        if not chunk:
-            return
-        for j, k in enumerate(getattr(segment, 'ks', [])):
-            if k == segment.i + 1 and j < len(self.passed):
-                anchor = next((t.seq for t in self.stream.queue if np.array_equal(t.pose, chunk[-1][0])), None)
-                if anchor is None:
-                    self.passed[j] = True
-                else:
-                    self.pass_at[anchor] = j
 
     def _hold_target(self):
         """A target at the measured tcp pose (keeps the IK from a stale stop before the first plan)."""
@@ -719,7 +708,7 @@ class PolicyNode(Node):
             markers.append(viz.anchors_marker(anchors, highlight=highlight, frame_id=frame, stamp=stamp))
         for j, p in enumerate(self.points):
             k = self.ks[j] if j < len(self.ks) else None
-            passed = j < len(self.passed) and self.passed[j]
+            passed = j < len(self.passes.passed) and self.passes.passed[j]
             markers.append(viz.referring_point_marker(p, frame, stamp, rgba=viz.GREEN if passed else viz.RED,
                                                       marker_id=j))
             label = f'{j + 1}: k = {"-" if k is None else k}' if len(self.points) > 1 else f'k = {k}'
@@ -743,7 +732,7 @@ class PolicyNode(Node):
             'k': '' if not self.ks or self.ks[0] is None else self.ks[0],
             'referring_points': '' if not points else points,
             'ks': '' if not self.ks else ['-' if k is None else k for k in self.ks],
-            'passed': '' if not self.passed else self.passed,
+            'passed': '' if not self.passes.passed else self.passes.passed,
             'queued_targets': len(self.stream), 'dry_ticks': self.dry_ticks, 'checkpoint': self.checkpoint,
             'hint': self.status.note, 'warnings': '; '.join(self.status.active().values()),
         }
