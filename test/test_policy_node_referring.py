@@ -368,8 +368,8 @@ def test_9_a_jump_of_the_measured_arm_restarts_from_the_measured_pose(user):
         'the policy kept its old plan after the arm jumped'
 
 
-def _planner_children(pid):
-    """Pids of the planner processes whose parent is `pid`."""
+def _planner_children(pid, module=b'planner_process'):
+    """Pids of the planner (or `module`) processes whose parent is `pid`."""
     found = []
     for entry in os.listdir('/proc'):
         if not entry.isdigit():
@@ -379,7 +379,7 @@ def _planner_children(pid):
             cmd = open(f'/proc/{entry}/cmdline', 'rb').read()
         except (OSError, ValueError, IndexError):
             continue
-        if ppid == pid and b'planner_process' in cmd:
+        if ppid == pid and module in cmd:
             found.append(int(entry))
     return found
 
@@ -402,3 +402,19 @@ def test_10_a_killed_planner_process_is_replaced_and_steering_goes_on(user):
     t0 = time.monotonic()
     fake.point_pub.publish(make_point_stamped(point))
     assert fake.spin_until(lambda: fake.anchors_through(point, t0), 30.0), 'the new planner did not steer'
+
+
+def test_11_a_killed_stream_process_is_replaced_and_the_targets_go_on(user):
+    proc, fake = user
+    _restart(fake)
+    fake.point_pub.publish(make_point_stamped([0.3, 0.08, 0.2]))
+    children = _planner_children(proc.pid, b'stream_process')
+    assert len(children) == 1, children
+    os.kill(children[0], signal.SIGKILL)
+    t_kill = time.monotonic()
+    assert fake.spin_until(lambda: fake.status_after(t_kill, 'target stream process died and was replaced'), 30.0), \
+        ([st[1] for st in fake.statuses[-5:]], open(proc.log_path).read()[-3000:])
+    t1 = time.monotonic()
+    _restart(fake)
+    assert fake.spin_until(lambda: fake.targets_since(t1) >= 10, 20.0), 'no targets from the new stream process'
+    assert len(_planner_children(proc.pid, b'stream_process')) == 1 and proc.poll() is None

@@ -9,6 +9,7 @@ policy_node:
     interpolator: ldh         # ldh | linear | cubic | min_snap
     method: rev               # rev | none | guided | dp_concat (rev_core.methods.load_method; start-up only)
     planner: process          # process: the policy plans in a child process (no shared interpreter lock with the 30 Hz stream) | thread
+    stream: process           # process: a child process (node policy_node_stream) publishes the targets, sharing no interpreter lock with this node | thread
     control_rate_hz: 30.0
     stream_priority: 0         # SCHED_FIFO priority (1-99) of the target stream thread; 0 = normal scheduling (start-up only)
     lookahead: 3               # targets left (100 ms) when the next segment is planned

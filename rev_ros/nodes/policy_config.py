@@ -29,6 +29,10 @@ class PolicyNodeConfig:
             this node's callbacks and its 30 Hz target stream; rev_ros.rollout.planner_process)
             or 'thread' (on a worker thread of this process; they share Python's interpreter
             lock); read at start-up.
+        stream: 'process' (the targets are published by a small child process, node
+            `<name>_stream`, that shares no interpreter lock with this node:
+            rev_ros.nodes.stream_process) or 'thread' (by a thread of this process); read at
+            start-up.
         control_rate_hz: rate of the streamed fine targets (the paper streams at 30 Hz).
         stream_priority: SCHED_FIFO priority (1-99) of the thread that streams the targets, so
             that it wakes on time on a loaded machine (rev_ros.rollout.periodic); refused
@@ -95,6 +99,7 @@ class PolicyNodeConfig:
     interpolator: str = 'ldh'
     method: str = 'rev'
     planner: str = 'process'
+    stream: str = 'process'
     control_rate_hz: float = 30.0
     stream_priority: int = 0
     lookahead: int = 3
@@ -185,6 +190,8 @@ def check_config(cfg: 'PolicyNodeConfig') -> str:
         return f'method must be one of {list(METHOD_NAMES)}, got {cfg.method!r}'
     if cfg.planner not in PLANNER_KINDS:
         return f'planner must be one of {list(PLANNER_KINDS)}, got {cfg.planner!r}'
+    if cfg.stream not in PLANNER_KINDS:
+        return f'stream must be one of {list(PLANNER_KINDS)}, got {cfg.stream!r}'
     if cfg.ddim_steps < 0 or cfg.tpp_every < 0:
         return 'ddim_steps and tpp_every must be >= 0'
     guard = list(cfg.gripper_guard)

@@ -13,8 +13,11 @@ restarts from the measured pose instead of resuming an old plan; after a jump no
 
 Planning runs in a child process (PlannerProcess; `planner:=thread`: a worker thread of this
 one), so it never holds Python's interpreter lock against this node's callbacks; everything
-touching the policy runs there. A stream thread (PeriodicThread) publishes the queued targets at
-the control rate; the executor's timer does the bookkeeping, both under one lock. The next
+touching the policy runs there. The queued targets are published at the control rate by a
+StreamPlayer in a second child process (rev_ros.nodes.stream_process; `stream:=thread`: a thread
+of this one), told every change of the queue (TargetStream's sink); a feed thread learns what
+went out and keeps the queue fed, the executor's timer does the bookkeeping, both under one
+lock. The next
 segment is planned `lookahead` targets before the current one runs out, or earlier when recent
 steps were slower than that (`adaptive_lookahead`). A new point list gives up a running step
 for the old one (preempt); rev/anchors goes out as soon as the global head is done. A
@@ -61,7 +64,7 @@ from rev_ros.nodes.status_board import StatusBoard
 from rev_ros.rollout.observation import LiveObservation
 from rev_ros.rollout.periodic import PeriodicThread, refused_scheduling
 from rev_ros.rollout.planner_thread import PlannerThread
-from rev_ros.rollout.point_follow import PointTrack, follow_offset, follow_weights, shifted
+from rev_ros.rollout.point_follow import PointTrack, follow_weights
 from rev_ros.rollout.point_passes import PointPasses
 from rev_ros.rollout.target_stream import TargetStream
 
@@ -122,13 +125,44 @@ class PolicyNode(Node):
         self._init_io()
         watch_parameters(self, lambda: self.cfg, self._apply_config, check_config)
         self.timer = self.create_timer(1.0 / self.cfg.control_rate_hz, self._locked(self._on_timer))
-        self.streamer = PeriodicThread(1.0 / self.cfg.control_rate_hz, self._stream_tick, name='policy_target_stream',
-                                       on_error=self._on_stream_error, priority=self.cfg.stream_priority)
-        refused = refused_scheduling(self.cfg.stream_priority, self.streamer.scheduling)
+        self.player = self._make_player()
+        self.stream.sink = self.player.send
+        self._send_follow(self.cfg)
+        refused = refused_scheduling(self.cfg.stream_priority, self.player.scheduling)
         if refused:
-            self.get_logger().warning(f'target stream thread: {refused}')
-        self.get_logger().info(f'checkpoint {self.checkpoint}, streaming at {self.cfg.control_rate_hz} Hz ({self.streamer.scheduling}); '
-                               f'{READY_HINT}' if not self.cfg.auto_start else f'checkpoint {self.checkpoint}')
+            self.get_logger().warning(f'target stream: {refused}')
+        # keeps the queue fed and learns what was streamed (the player publishes the targets)
+        self.feeder = PeriodicThread(1.0 / self.cfg.control_rate_hz, self._stream_tick, name='policy_stream_feed',
+                                     on_error=self._on_stream_error)
+        where = 'a child process' if self.cfg.stream == 'process' else 'a thread'
+        self.get_logger().info(f'checkpoint {self.checkpoint}, streaming at {self.cfg.control_rate_hz} Hz from {where} '
+                               f'({self.player.scheduling}); ' + (READY_HINT if not self.cfg.auto_start else 'auto_start'))
+
+    def _make_player(self):
+        """What publishes the targets (`stream` parameter): a child process or a thread."""
+        from rev_ros.nodes.stream_process import StreamProcess, StreamSpec, StreamThread
+        period = 1.0 / self.cfg.control_rate_hz
+        if self.cfg.stream == 'thread':
+            return StreamThread(period, self._publish_target, self.cfg.stream_priority, self._on_stream_error)
+        spec = StreamSpec(f'{self.get_name()}_stream', self.get_namespace(),
+                          self.resolve_topic_name(self.cfg.target_pose_topic), self.resolve_topic_name(self.cfg.gripper_topic),
+                          self.cfg.base_frame, period, self.cfg.stream_priority,
+                          bool(self.get_parameter('use_sim_time').value))
+        return StreamProcess(spec, on_restart=self._refill_player)
+
+    def _refill_player(self) -> list:
+        """A new stream process (the old one died): the commands that give it the queue."""
+        with self.lock:
+            self._warn('the target stream process died and was replaced', key='stream')
+            return [('append', list(self.stream.queue))]
+
+    def _send_follow(self, cfg) -> None:
+        self.player.send(('follow', cfg.follow_moving_points, cfg.point_lead_s, cfg.follow_max_offset_m))
+
+    def _set_player_open(self, is_open: bool) -> None:
+        if is_open != self._player_open:
+            self._player_open = is_open
+            self.player.send(('open', is_open))
 
     def _make_planner(self, policy=None):
         """The planner (`planner` parameter): the policy in a child process, or on a thread of
@@ -165,6 +199,7 @@ class PolicyNode(Node):
         """A live parameter change (validated by check_config) takes effect now."""
         self.cfg = cfg
         self.frames = known_frames(cfg)
+        self._send_follow(cfg)
         self.planner.configure_controller(self._controller_config(cfg))
         self.planner.configure(ddim_steps=cfg.ddim_steps or self.default_ddim_steps,
                                tpp_every=cfg.tpp_every or None, interpolator=cfg.interpolator,
@@ -188,7 +223,9 @@ class PolicyNode(Node):
         # this lock; the executor opens the stream (running, nothing holds the arm) or closes it
         self.lock = threading.RLock()
         self.stream_open = False
-        self.dry_ticks = 0           # stream ticks with nothing queued while a plan was coming
+        self._player_open = False     # what the player was last told
+        self._player_hold = False     # the player was given a hold pose
+        self._player_expecting = False
         self._dry_seen = 0
         self.status = StatusBoard()
         self.episode_active = False
@@ -226,8 +263,9 @@ class PolicyNode(Node):
         if self.planner.info.encoder_type == 'points':
             from rev_ros.nodes.depth_input import DepthInput
             self.depth_input = DepthInput(self, lambda: self.frames, lambda: self.cfg.camera_timeout_s)
-        self.target_pub = self.create_publisher(PoseStamped, cfg.target_pose_topic, qos.COMMANDS)
-        self.gripper_pub = self.create_publisher(Float64, cfg.gripper_topic, qos.COMMANDS)
+        if cfg.stream == 'thread':  # else the stream process publishes them (_make_player)
+            self.target_pub = self.create_publisher(PoseStamped, cfg.target_pose_topic, qos.COMMANDS)
+            self.gripper_pub = self.create_publisher(Float64, cfg.gripper_topic, qos.COMMANDS)
         if cfg.target_liveliness_s > 0:  # never publishes: ik_node watches its liveliness lease
             self.alive_pub = self.create_publisher(
                 Empty, cfg.liveliness_topic, qos.with_liveliness(qos.COMMANDS, cfg.target_liveliness_s))
@@ -377,9 +415,12 @@ class PolicyNode(Node):
         same = len(points) == len(self.points) and all(np.linalg.norm(a - b) < 1e-6 for a, b in zip(points, self.points))
         new = len(points) != len(self.points) or any(
             np.linalg.norm(a - b) > self.cfg.retarget_m for a, b in zip(points, self.points))
+        now = time.monotonic()
         if new:
             self.track.clear()
-        self.track.add(time.monotonic(), points)  # also a repeated position: a point that stops is seen stopping
+            self.player.send(('track', now, None))
+        self.track.add(now, points)  # also a repeated position: a point that stops is seen stopping
+        self.player.send(('track', now, np.asarray(points, dtype=float).reshape(-1, 3)))
         if same and self.pending_points is None:
             return
         if new:
@@ -481,7 +522,11 @@ class PolicyNode(Node):
 
     def _on_timer(self):
         """Executor, at the control rate: start, hold, restart, collect plans, plan ahead, end
-        the episode; the stream thread publishes the targets (_stream_tick)."""
+        the episode; then the player is told whether to stream."""
+        self._timer_work()
+        self._set_player_open(self.stream_open and self.episode_active)
+
+    def _timer_work(self):
         self.stream_open = False
         if not self.ik_seen and self.count_publishers(self.cfg.ik_status_topic) > 0:
             self.ik_seen = True
@@ -523,29 +568,28 @@ class PolicyNode(Node):
             self.get_logger().info('episode finished: last anchor reached')
             return
         self.stream_open = True
-        if self.dry_ticks != self._dry_seen:
-            self._dry_seen = self.dry_ticks
+        if self.player.dry_ticks != self._dry_seen:
+            self._dry_seen = self.player.dry_ticks
             self._warn(f'target stream ran dry waiting for a planning step (last {self.last_step_ms:.0f} ms, '
                        f'budget {self.cfg.step_budget_ms:.0f} ms)', key='budget')
 
     def _stream_tick(self):
-        """Stream thread, at the control rate: publish the next target while the stream is open
-        (before the first plan of an episode: a target at the measured pose), then keep the
-        queue fed (_feed)."""
+        """Feed thread, at the control rate: learn which targets the player streamed (the
+        points passed), give it a hold pose at the measured tcp before an episode's first plan,
+        tell it whether a plan is coming, then keep the queue fed (_feed)."""
         with self.lock:
-            if not self.stream_open or not self.episode_active:
-                return
-            target = self.stream.pop()
-            if target is not None:
-                self._streaming = True
-                self.passes.streamed(target.seq)
-            elif self.planner.busy and not self._streaming:
-                target = self._hold_target()  # the first plan is coming: hold where the arm is
-            else:
-                self.dry_ticks += int(self.planner.busy)
-            pose = None if target is None else self._streamed_pose(target)
-        if target is not None:
-            self._publish_target(pose, target.opening_m)
+            streamed = self.stream.sync(self.player.last_seq)
+            for seq in streamed:
+                self.passes.streamed(seq)
+            self._streaming = self._streaming or bool(streamed)
+            waiting = (self.episode_active and self.planner.busy and not self._streaming and not self.stream.queue
+                       and self.tcp_pose is not None)  # nothing planned yet this episode
+            if waiting or self._player_hold:
+                self._player_hold = waiting
+                self.player.send(('hold', self.tcp_pose.copy() if waiting else None, self.gripper_m))
+            if self.planner.busy != self._player_expecting:
+                self._player_expecting = self.planner.busy
+                self.player.send(('expecting', self.planner.busy))
         self._feed()
 
     def _feed(self):
@@ -654,18 +698,6 @@ class PolicyNode(Node):
             return None
         return follow_weights(result.segment, [pose for pose, _ in result.chunk])
 
-    def _streamed_pose(self, target):
-        """The pose a target goes out with now: moved with a moving point it follows."""
-        if not target.follow or not self.cfg.follow_moving_points:
-            return target.pose
-        return shifted(target.pose, follow_offset(target.follow, self.track, time.monotonic(),
-                                                  self.cfg.point_lead_s, self.cfg.follow_max_offset_m))
-
-    def _hold_target(self):
-        """A target at the measured tcp pose (keeps the IK from a stale stop before the first plan)."""
-        from rev_ros.rollout.target_stream import Target
-        return Target(self.tcp_pose.copy(), self.gripper_m, -1)
-
     # ---- outputs ------------------------------------------------------------------------
     def _publish_target(self, pose7, opening_m: float):
         stamp = self.get_clock().now().to_msg()
@@ -733,7 +765,7 @@ class PolicyNode(Node):
             'referring_points': '' if not points else points,
             'ks': '' if not self.ks else ['-' if k is None else k for k in self.ks],
             'passed': '' if not self.passes.passed else self.passes.passed,
-            'queued_targets': len(self.stream), 'dry_ticks': self.dry_ticks, 'checkpoint': self.checkpoint,
+            'queued_targets': len(self.stream), 'dry_ticks': self.player.dry_ticks, 'checkpoint': self.checkpoint,
             'hint': self.status.note, 'warnings': '; '.join(self.status.active().values()),
         }
         self.status_pub.publish(make_status(NAME, self.status.level(), self.status.message(), values))
@@ -745,8 +777,9 @@ class PolicyNode(Node):
         self._publish_status()
 
     def destroy_node(self):
-        """Stop the stream thread and the planner, then destroy the node."""
-        self.streamer.stop()
+        """Stop the feed thread, the player and the planner, then destroy the node."""
+        self.feeder.stop()
+        self.player.stop()
         self.planner.stop()
         return super().destroy_node()
 

@@ -14,6 +14,10 @@ targets, up to and including its end anchor), so position and velocity are conti
 splice and the anchor itself is exact (w = 1 there). When the plan comes late (t43 already
 streamed) the new plan's targets for the instants already past are skipped and the blend
 starts from the stream as it is now.
+
+A `sink` (rev_ros.rollout.stream_player.StreamPlayer.apply, or the pipe to the process that
+plays the stream) gets every change of the queue as a command; the owner then learns what was
+streamed from the player (`sync`) instead of popping the targets itself.
 """
 from collections import deque
 from dataclasses import dataclass
@@ -49,10 +53,15 @@ def _blend(old: np.ndarray, new: np.ndarray, w: float) -> np.ndarray:
 class TargetStream:
     """Targets waiting to be streamed, the last one streamed, and splicing."""
 
-    def __init__(self):
+    def __init__(self, sink=None):
         self.queue = deque()
         self.last = None          # the Target streamed last
         self._next_seq = 0
+        self.sink = sink          # called with each change of the queue (a StreamPlayer command)
+
+    def _send(self, command) -> None:
+        if self.sink is not None:
+            self.sink(command)
 
     def __len__(self) -> int:
         return len(self.queue)
@@ -60,18 +69,28 @@ class TargetStream:
     def clear(self) -> None:
         """Drop every queued target (the stream stops until new ones are pushed)."""
         self.queue.clear()
+        self._send(('clear',))
 
     def push(self, chunk, follow=None) -> None:
         """Append [(pose7, opening_m), ...] (`follow`: the follow entries of each, or None)."""
+        targets = self._targets(chunk, follow)
+        self.queue.extend(targets)
+        self._send(('append', targets))
+
+    def _targets(self, chunk, follow) -> list:
+        """Targets with the next sequence numbers."""
+        targets = []
         for m, (pose, opening) in enumerate(chunk):
             entries = follow[m] if follow is not None and m < len(follow) else ()
-            self.queue.append(Target(np.asarray(pose, dtype=float), float(opening), self._next_seq, entries))
+            targets.append(Target(np.asarray(pose, dtype=float), float(opening), self._next_seq, entries))
             self._next_seq += 1
+        return targets
 
     def stop_following(self) -> None:
         """Queued targets follow no point any more (their list was replaced)."""
         for target in self.queue:
             target.follow = ()
+        self._send(('unfollow',))
 
     def pop(self) -> Target | None:
         """The next target to stream (None when the queue is empty)."""
@@ -79,6 +98,15 @@ class TargetStream:
             return None
         self.last = self.queue.popleft()
         return self.last
+
+    def sync(self, last_seq: int) -> list:
+        """The player streamed up to target `last_seq`: drop the queued targets up to it (those
+        it skipped in a late splice too) and return their sequence numbers."""
+        done = []
+        while self.queue and self.queue[0].seq <= last_seq:
+            self.last = self.queue.popleft()
+            done.append(self.last.seq)
+        return done
 
     def splice_point(self, ahead: int) -> Target | None:
         """The queued target `ahead` places ahead (clipped to the queue), else the last streamed."""
@@ -110,5 +138,7 @@ class TargetStream:
             o = old[m] if m < len(old) else (old[-1] if old else start)
             w = 1.0 if m >= length - 1 else smoothstep((m + 1) / length)
             blended.append((_blend(o, np.asarray(pose, dtype=float), w) if w < 1.0 else pose, opening))
-        self.push(blended, follow)
+        targets = self._targets(blended, follow)
+        self.queue.extend(targets)
+        self._send(('splice', seq, streamed_since, targets))
         return streamed_since

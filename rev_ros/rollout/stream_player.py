@@ -1,0 +1,107 @@
+"""StreamPlayer: plays out the targets a TargetStream queued, one per control tick.
+
+policy_node keeps the plan (its TargetStream: queue, splices, blending, sequence numbers) and
+hands every change of the queue to a player as a command; the player publishes one target per
+tick, wherever it runs. In its own process (rev_ros.nodes.stream_process, the default) the
+tick never waits for the interpreter lock of the node, whose executor thread may be
+descheduled while holding it: with the stream thread in the node's process, under SCHED_FIFO
+even, single publishes took up to 39 ms on the loaded 2-core machine (`rev bench referring`).
+
+Commands (tuples, picklable; `apply`):
+
+    ('append', [Target, ...])                 queue these after the others
+    ('splice', seq, first_m, [Target, ...])   drop the queued targets after `seq`, then queue these:
+                                              target m (counted from first_m) is for the m-th
+                                              instant after `seq`; those whose instant has
+                                              already been streamed are skipped (never the last)
+    ('clear',)                                drop every queued target
+    ('unfollow',)                             queued targets follow no point any more
+    ('open', bool)                            stream (True) or publish nothing (False)
+    ('hold', pose7 | None, opening_m)         while nothing is queued, stream this pose (the
+                                              measured tcp before an episode's first plan);
+                                              cleared by the next append or splice
+    ('expecting', bool)                       a plan is coming: an empty tick counts as dry
+    ('track', t, points | None)               a moving point was seen (None: forget the track)
+    ('follow', enabled, lead_s, max_offset_m) how the targets follow a moving point
+"""
+from collections import deque
+
+from rev_ros.rollout.point_follow import PointTrack, follow_offset, shifted
+
+HISTORY = 512  # sequence numbers of the targets streamed last (late splices count them)
+
+
+class StreamPlayer:
+    """The queue a stream ticks through (not thread-safe: the owner locks)."""
+
+    def __init__(self):
+        self.queue = deque()
+        self.history = deque(maxlen=HISTORY)
+        self.last_seq = -1        # sequence number of the target streamed last (-1: none)
+        self.streamed = 0         # targets streamed so far (the hold pose included)
+        self.dry_ticks = 0        # open ticks with nothing to stream while a plan was coming
+        self.open = False
+        self.expecting = False
+        self.hold = None          # (pose7, opening_m) or None
+        self.track = PointTrack()
+        self.follow = (True, 0.1, 0.08)
+
+    def apply(self, command) -> None:
+        """Carry out one command (module docstring)."""
+        kind, args = command[0], command[1:]
+        if kind == 'append':
+            self.queue.extend(args[0])
+            self.hold = None
+        elif kind == 'splice':
+            self._splice(*args)
+            self.hold = None
+        elif kind == 'clear':
+            self.queue.clear()
+        elif kind == 'unfollow':
+            for target in self.queue:
+                target.follow = ()
+        elif kind == 'open':
+            self.open = bool(args[0])
+        elif kind == 'hold':
+            self.hold = None if args[0] is None else (args[0], float(args[1]))
+        elif kind == 'expecting':
+            self.expecting = bool(args[0])
+        elif kind == 'track':
+            if args[1] is None:
+                self.track.clear()
+            else:
+                self.track.add(args[0], args[1])
+        elif kind == 'follow':
+            self.follow = (bool(args[0]), float(args[1]), float(args[2]))
+        else:
+            raise ValueError(f'unknown stream command {kind!r}')
+
+    def _splice(self, seq: int, first_m: int, targets) -> None:
+        kept = deque(t for t in self.queue if t.seq <= seq)
+        late = 0 if kept else sum(1 for s in self.history if s > seq)
+        skip = max(0, late - int(first_m))
+        self.queue = kept
+        self.queue.extend(list(targets)[skip:] or list(targets)[-1:])
+
+    def next(self, now: float):
+        """The (pose7, opening_m) to publish at monotonic time `now`, or None (closed, or
+        nothing queued and no hold)."""
+        if not self.open:
+            return None
+        if self.queue:
+            target = self.queue.popleft()
+            self.last_seq = target.seq
+            self.history.append(target.seq)
+            self.streamed += 1
+            return self._pose(target, now), target.opening_m
+        if self.hold is not None:
+            self.streamed += 1
+            return self.hold
+        self.dry_ticks += int(self.expecting)
+        return None
+
+    def _pose(self, target, now: float):
+        enabled, lead_s, max_offset_m = self.follow
+        if not target.follow or not enabled:
+            return target.pose
+        return shifted(target.pose, follow_offset(target.follow, self.track, now, lead_s, max_offset_m))
