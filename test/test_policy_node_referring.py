@@ -418,3 +418,31 @@ def test_11_a_killed_stream_process_is_replaced_and_the_targets_go_on(user):
     _restart(fake)
     assert fake.spin_until(lambda: fake.targets_since(t1) >= 10, 20.0), 'no targets from the new stream process'
     assert len(_planner_children(proc.pid, b'stream_process')) == 1 and proc.poll() is None
+
+
+def test_12_a_hung_stream_process_is_killed_and_replaced(user):
+    proc, fake = user
+    _restart(fake)
+    fake.point_pub.publish(make_point_stamped([0.26, -0.05, 0.22]))
+    assert fake.spin_until(lambda: fake.targets_since(time.monotonic() - 0.2) >= 3, 20.0)
+    children = _planner_children(proc.pid, b'stream_process')
+    assert len(children) == 1, children
+    os.kill(children[0], signal.SIGSTOP)  # hung: alive, but it neither reads nor publishes
+    t_stop = time.monotonic()
+
+    def replaced():
+        now = _planner_children(proc.pid, b'stream_process')
+        return len(now) == 1 and now != children
+    try:  # (test_11's warning may still be on the status: the new child is looked for instead)
+        assert fake.spin_until(replaced, 30.0), open(proc.log_path).read()[-3000:]
+    finally:
+        try:
+            os.kill(children[0], signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    assert time.monotonic() - t_stop > 0.9, 'replaced before it had been silent for 1 s'
+    assert 'reported nothing for 1.0 s: killing it' in open(proc.log_path).read()
+    t1 = time.monotonic()
+    _restart(fake)
+    assert fake.spin_until(lambda: fake.targets_since(t1) >= 10, 20.0), 'no targets after the hung stream process'
+    assert proc.poll() is None

@@ -131,7 +131,8 @@ class PolicyNode(Node):
         refused = refused_scheduling(self.cfg.stream_priority, self.player.scheduling)
         if refused:
             self.get_logger().warning(f'target stream: {refused}')
-        # keeps the queue fed and learns what was streamed (the player publishes the targets)
+        # keeps the queue fed and learns what was streamed (the player publishes the targets; a
+        # stream process's reports also run _stream_tick at once, on its reader thread)
         self.feeder = PeriodicThread(1.0 / self.cfg.control_rate_hz, self._stream_tick, name='policy_stream_feed',
                                      on_error=self._on_stream_error)
         where = 'a child process' if self.cfg.stream == 'process' else 'a thread'
@@ -148,7 +149,7 @@ class PolicyNode(Node):
                           self.resolve_topic_name(self.cfg.target_pose_topic), self.resolve_topic_name(self.cfg.gripper_topic),
                           self.cfg.base_frame, period, self.cfg.stream_priority,
                           bool(self.get_parameter('use_sim_time').value))
-        return StreamProcess(spec, on_restart=self._refill_player)
+        return StreamProcess(spec, on_restart=self._refill_player, on_report=self._stream_tick)
 
     def _refill_player(self) -> list:
         """A new stream process (the old one died): the commands that give it the queue."""
@@ -587,6 +588,7 @@ class PolicyNode(Node):
             if waiting or self._player_hold:
                 self._player_hold = waiting
                 self.player.send(('hold', self.tcp_pose.copy() if waiting else None, self.gripper_m))
+            self.player.check(self._player_open and bool(self.stream.queue))
             if self.planner.busy != self._player_expecting:
                 self._player_expecting = self.planner.busy
                 self.player.send(('expecting', self.planner.busy))

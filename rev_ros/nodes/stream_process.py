@@ -20,6 +20,7 @@ is restarted when it dies: the node replays its queue to the new one (`on_restar
 """
 import signal
 import socket
+import struct
 import subprocess
 import sys
 import threading
@@ -32,6 +33,8 @@ from rev_ros.rollout.stream_player import StreamPlayer
 
 START_TIMEOUT_S = 60.0
 RESPAWN_DELAY_S = 0.5
+SEND_TIMEOUT_S = 0.5  # a child that reads no command for this long is hung: it is killed and replaced
+HUNG_S = 1.0          # a child that should be streaming and reports nothing for this long is killed too
 STICKY = ('open', 'expecting', 'follow', 'hold')  # commands whose last value a new child gets
 
 
@@ -84,6 +87,9 @@ class StreamThread:
     def dry_ticks(self) -> int:
         return self.player.dry_ticks
 
+    def check(self, streaming: bool) -> None:
+        """Nothing to check: the thread is this process's."""
+
     def stop(self) -> None:
         self._thread.stop()
 
@@ -95,21 +101,26 @@ class StreamProcess:
         spec: StreamSpec.
         on_restart: called (on the reader thread) once a child that died was replaced; returns
             the commands that refill the new one's queue.
+        on_report: called (on the reader thread) after each report of the child, so that the
+            node learns at once what went out (its queue length decides when to plan next).
     """
 
-    def __init__(self, spec: StreamSpec, on_restart=None):
-        self.spec, self.on_restart = spec, on_restart
+    def __init__(self, spec: StreamSpec, on_restart=None, on_report=None):
+        self.spec, self.on_restart, self.on_report = spec, on_restart, on_report
         self.last_seq, self.streamed, self.dry_ticks = -1, 0, 0
         self.restarts = 0
         self._send_lock = threading.Lock()
         self._sticky = {}
         self._stopping = False
+        self._last_report = time.monotonic()
         self._proc, self._conn, self.scheduling = self._start()
         self._reader = threading.Thread(target=self._read, name='policy_stream_reader', daemon=True)
         self._reader.start()
 
     def send(self, command) -> None:
-        """Hand the child a player command (dropped while a dead child is being replaced)."""
+        """Hand the child a player command (dropped while a dead child is being replaced). A
+        send that cannot go out within SEND_TIMEOUT_S (the child stopped reading: hung, or
+        stopped by a signal) kills the child; the reader then starts a new one."""
         if command[0] in STICKY:
             self._sticky[command[0]] = command
         with self._send_lock:
@@ -118,11 +129,13 @@ class StreamProcess:
                 return
             try:
                 conn.send(command)
-            except (OSError, ValueError):  # the child just died: the reader replaces it
-                pass
+            except (OSError, ValueError):  # dead (the reader replaces it) or hung (killed here)
+                if not self._stopping and self._proc is not None and self._proc.poll() is None:
+                    self._proc.kill()
 
     def _start(self):
         ours, theirs = socket.socketpair()
+        ours.setsockopt(socket.SOL_SOCKET, socket.SO_SNDTIMEO, struct.pack('ll', 0, int(SEND_TIMEOUT_S * 1e6)))
         try:
             proc = subprocess.Popen([sys.executable, '-m', 'rev_ros.nodes.stream_process', str(theirs.fileno())],
                                     pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL, start_new_session=True)
@@ -153,6 +166,12 @@ class StreamProcess:
                 continue
             if msg[0] == 'streamed':
                 _, self.last_seq, self.streamed, self.dry_ticks = msg
+                self._last_report = time.monotonic()
+                if self.on_report is not None:
+                    try:
+                        self.on_report()
+                    except Exception as err:  # noqa: BLE001 - the reader goes on; the node reports its own errors
+                        print(f'[policy_node] stream report: {err!r}', file=sys.stderr, flush=True)
 
     def _replace_dead_child(self) -> None:
         with self._send_lock:
@@ -177,6 +196,18 @@ class StreamProcess:
                 self.send(command)
             self.restarts += 1
             return
+
+    def check(self, streaming: bool) -> None:
+        """Called at the control rate with `streaming` True while the child should publish a
+        target every tick: one that has reported nothing for HUNG_S is killed (then replaced)."""
+        now = time.monotonic()
+        if not streaming:
+            self._last_report = now
+        elif now - self._last_report > HUNG_S and self._proc is not None and self._proc.poll() is None:
+            print(f'[policy_node] the target stream process reported nothing for {HUNG_S:.1f} s: killing it',
+                  file=sys.stderr, flush=True)
+            self._proc.kill()
+            self._last_report = now
 
     @property
     def pid(self) -> int | None:
