@@ -7,3 +7,28 @@ def test_a_stale_stop_is_counted_once_however_long_it_holds():
              (0.4, 'holding'), (0.5, 'ok'), (0.6, 'stale_target_stopping'), (0.7, 'ok')]
     assert stale_stop_times(codes) == [0.1, 0.6]
     assert stale_stop_times([(0.0, 'holding'), (0.1, 'ok')]) == []
+
+
+def test_probe_priority_puts_every_thread_of_the_probe_under_sched_fifo():
+    """In a child process (the test process keeps its scheduling): threads started before the
+    call are under SCHED_FIFO after it, or the refusal is said."""
+    import subprocess
+    import sys
+    code = ('import os, threading, time\n'
+            'from rev_ros.bench.referring import _probe_threads_fifo\n'
+            'stop = threading.Event()\n'
+            'threading.Thread(target=stop.wait, daemon=True).start()\n'
+            'said = _probe_threads_fifo(7)\n'
+            'policies = {os.sched_getscheduler(int(t)) for t in os.listdir("/proc/self/task")}\n'
+            'print(said, len(os.listdir("/proc/self/task")), policies == {os.SCHED_FIFO})\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60).stdout.split()
+    if out[0] == 'normal':  # no permission here: the refusal is reported, nothing changed
+        assert 'refused' in ' '.join(out)
+    else:
+        assert out[:2] == ['SCHED_FIFO', '7'] and int(out[2]) >= 2 and out[3] == 'True', out
+    assert _probe_threads_fifo_zero() == 'normal'
+
+
+def _probe_threads_fifo_zero():
+    from rev_ros.bench.referring import _probe_threads_fifo
+    return _probe_threads_fifo(0)

@@ -11,7 +11,7 @@ the one before, so every one is a *new* point), `--per-episode` per episode (the
 * the longest gap between two rev/target_pose messages while the point is active, three ways:
   by their reception in this process's middleware (DDS `received_timestamp`: the stream as any
   subscriber gets it), by arrival in this process's Python callback (adds the probe's own
-  executor delay) and by their header stamps (the policy_node side),
+  executor delay) and by their header stamps (the publishing side: policy_node's stream process),
 * the executed closest approach (end_pose of the sim bridge) before the next point, which is
   published `--settle` s after the policy reports the point passed (its anchor target
   streamed); the commanded closest approach and the rev/ik_status words are kept per point,
@@ -37,6 +37,10 @@ def add_arguments(parser) -> None:
     parser.add_argument('--settle', type=float, default=1.5,
                         help='s after a point is passed (its anchor streamed) before the next one')
     parser.add_argument('--point-timeout', type=float, default=6.0, help='s to wait for a point to be passed')
+    parser.add_argument('--probe-priority', type=int, default=0,
+                        help='SCHED_FIFO priority for every thread of this probe once the nodes run (its DDS '
+                             'receive threads included), so that its reception times measure the stream, not '
+                             'its own scheduling on a loaded machine; 0 = the normal scheduler')
     parser.add_argument('--policy-param', action='append', default=[], metavar='NAME:=VALUE',
                         help='extra policy_node parameter (repeatable), e.g. referring_dwell:=8')
 
@@ -127,6 +131,19 @@ def stale_stop_times(codes) -> list:
             times.append(t)
         previous = code
     return times
+
+
+def _probe_threads_fifo(priority: int) -> str:
+    """Put every thread of this process under SCHED_FIFO `priority` (the nodes, started
+    before, keep their own scheduling); returns the scheduling in words."""
+    if not priority:
+        return 'normal'
+    try:
+        for tid in os.listdir('/proc/self/task'):
+            os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(int(priority)))
+    except (OSError, AttributeError) as err:
+        return f'normal (SCHED_FIFO {priority} refused: {err})'
+    return f'SCHED_FIFO {priority}'
 
 
 def _spin(executor, seconds=0.0, until=None, timeout=None):
@@ -231,7 +248,7 @@ def run(args) -> int:
     probe = _Probe()
     executor = make_executor()
     executor.add_node(probe.node)
-    rows = []
+    rows, probe_scheduling = [], 'normal'
     try:
         with NodeProcesses(out.parent / 'referring_logs', ros_env()) as procs:
             for name, module in NODES:
@@ -240,6 +257,7 @@ def run(args) -> int:
                          timeout=120.0):
                 procs.check_alive()
                 raise TimeoutError('the nodes did not come up in 120 s')
+            probe_scheduling = _probe_threads_fifo(args.probe_priority)
             for n, point in enumerate(points):
                 procs.check_alive()
                 if n % args.per_episode == 0 or probe.policy.get('state') == 'done':
@@ -267,6 +285,7 @@ def run(args) -> int:
     summary = _summary(rows, load)
     summary['exit_codes'] = codes
     summary['policy_params'] = list(args.policy_param)
+    summary['probe_scheduling'] = probe_scheduling
     out.write_text(json.dumps({'summary': summary, 'points': rows}, indent=2))
     print(json.dumps(summary, indent=2))
     print(f'[bench referring] wrote {out}')

@@ -34,15 +34,16 @@ class PolicyNodeConfig:
             rev_ros.nodes.stream_process) or 'thread' (by a thread of this process); read at
             start-up.
         control_rate_hz: rate of the streamed fine targets (the paper streams at 30 Hz).
-        stream_priority: SCHED_FIFO priority (1-99) of the thread that streams the targets, so
-            that it wakes on time on a loaded machine (rev_ros.rollout.periodic); refused
-            without the permission (root or an rtprio limit), then a warning and the normal
-            scheduler; 0 = the normal scheduler. Read at start-up.
+        stream_priority: SCHED_FIFO priority (1-99) of the thread that publishes the targets
+            (in the stream process, or in this one with `stream:=thread`), so that it wakes on
+            time on a loaded machine (rev_ros.rollout.periodic), as ik_node's command loop
+            does; refused without the permission (root or an rtprio limit), then a warning
+            and the normal scheduler; 0 = the normal scheduler. Read at start-up.
         lookahead: plan the next segment when this many targets remain queued (may exceed one
             segment: a deeper queue rides out slow planning steps on a loaded machine).
         adaptive_lookahead: plan earlier when planning is slow: the next segment is planned
-            when the queue holds no more than the targets streamed during 1.25x the slowest of
-            the last 10 planning steps, plus one (never fewer than `lookahead`); a new point's
+            when the queue holds no more than the targets streamed during 1.5x the slowest of
+            the last 10 planning steps, plus two (never fewer than `lookahead`); a new point's
             re-plan starts from a target that far ahead, timed by the slowest recent re-plans.
         camera_timeout_s: no image for this long holds the arm until images return.
         step_budget_ms: expected planning time; a step slower than this is warned about only
@@ -101,7 +102,7 @@ class PolicyNodeConfig:
     planner: str = 'process'
     stream: str = 'process'
     control_rate_hz: float = 30.0
-    stream_priority: int = 0
+    stream_priority: int = 50
     lookahead: int = 3
     adaptive_lookahead: bool = True
     camera_timeout_s: float = 0.5

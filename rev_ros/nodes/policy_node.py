@@ -87,6 +87,7 @@ IK_STATUS_FRESH_S = 1.5  # a 'resyncing' status older than this no longer holds 
 JUMP_HOLD_S = 1.0
 PATH_BYTES_PER_POSE = 256  # a serialised PoseStamped is ~80 bytes plus its frame_id
 SWITCH_INTERVAL_S = 0.001  # sys.setswitchinterval of the node process (see main)
+LOOKAHEAD_MARGIN = 1.5  # adaptive lookahead: the slowest recent step times this, plus 2 targets
 JOINT_STATE_PERIOD_S = 0.02  # at most one /joint_states message in this many s is read (_on_joint_bytes)
 
 
@@ -646,7 +647,7 @@ class PolicyNode(Node):
         """Queued targets at which the next segment is planned (see adaptive_lookahead)."""
         if not self.cfg.adaptive_lookahead or not self.step_seconds:
             return self.cfg.lookahead
-        return max(self.cfg.lookahead, self._targets_during(1.25 * max(self.step_seconds)) + 1)
+        return max(self.cfg.lookahead, self._targets_during(LOOKAHEAD_MARGIN * max(self.step_seconds)) + 2)
 
     def _splice_ahead(self) -> int:
         """How many queued targets ahead a re-plan for new points starts (its plan should be
