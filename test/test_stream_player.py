@@ -72,9 +72,11 @@ def test_a_splice_the_player_has_run_past_skips_the_instants_already_streamed(ah
     streamed += _play(player, 12)
     xyz = np.array([p[:3] for p, _ in streamed])
     steps = np.linalg.norm(np.diff(xyz, axis=0), axis=1)
-    assert np.max(steps) < 0.03, steps          # no jump back to an instant already streamed
-    assert np.allclose(xyz[-1], new[-1][0][:3])  # and the new plan's anchor is reached exactly
-    assert len(streamed) == 3 + 8                # one target per instant: none repeated or lost
+    # blended from the stream as it is: no step back to an instant already streamed (that would
+    # be 4-8 cm here), at most a little more than the old 2 cm steps while the plans diverge
+    assert np.max(steps) < 0.035, steps
+    assert np.allclose(xyz[-1], new[-1][0][:3])   # and the new plan's anchor is reached exactly
+    assert len(streamed) == 3 + 8                 # one target per instant: none repeated or lost
 
 
 def test_unfollow_and_the_track_reach_the_player():

@@ -10,10 +10,13 @@ even, single publishes took up to 39 ms on the loaded 2-core machine (`rev bench
 Commands (tuples, picklable; `apply`):
 
     ('append', [Target, ...])                 queue these after the others
-    ('splice', seq, first_m, [Target, ...])   drop the queued targets after `seq`, then queue these:
+    ('splice', seq, first_m, [Target, ...])   a new plan (not blended) after target `seq`: its
                                               target m (counted from first_m) is for the m-th
                                               instant after `seq`; those whose instant has
-                                              already been streamed are skipped (never the last)
+                                              already been streamed are skipped (never the last),
+                                              and the rest is blended into what is queued here
+                                              (TargetStream.splice's blend, from the stream as
+                                              it is now: continuous however late the plan is)
     ('clear',)                                drop every queued target
     ('unfollow',)                             queued targets follow no point any more
     ('open', bool)                            stream (True) or publish nothing (False)
@@ -26,7 +29,10 @@ Commands (tuples, picklable; `apply`):
 """
 from collections import deque
 
+import numpy as np
+
 from rev_ros.rollout.point_follow import PointTrack, follow_offset, shifted
+from rev_ros.rollout.target_stream import Target, blend_splice
 
 HISTORY = 512  # sequence numbers of the targets streamed last (late splices count them)
 
@@ -38,6 +44,7 @@ class StreamPlayer:
         self.queue = deque()
         self.history = deque(maxlen=HISTORY)
         self.last_seq = -1        # sequence number of the target streamed last (-1: none)
+        self.last_pose = None     # its planned pose (7,)
         self.streamed = 0         # targets streamed so far (the hold pose included)
         self.dry_ticks = 0        # open ticks with nothing to stream while a plan was coming
         self.open = False
@@ -78,10 +85,15 @@ class StreamPlayer:
 
     def _splice(self, seq: int, first_m: int, targets) -> None:
         kept = deque(t for t in self.queue if t.seq <= seq)
+        old = [t.pose for t in self.queue if t.seq > seq]
         late = 0 if kept else sum(1 for s in self.history if s > seq)
         skip = max(0, late - int(first_m))
+        targets = list(targets)[skip:] or list(targets)[-1:]
+        start = kept[-1].pose if kept else (self.last_pose if self.last_pose is not None else targets[0].pose)
+        blended = blend_splice(start, old, [(t.pose, t.opening_m) for t in targets])
         self.queue = kept
-        self.queue.extend(list(targets)[skip:] or list(targets)[-1:])
+        self.queue.extend(Target(np.asarray(pose, dtype=float), t.opening_m, t.seq, t.follow)
+                          for t, (pose, _) in zip(targets, blended))
 
     def next(self, now: float):
         """The (pose7, opening_m) to publish at monotonic time `now`, or None (closed, or
@@ -90,7 +102,7 @@ class StreamPlayer:
             return None
         if self.queue:
             target = self.queue.popleft()
-            self.last_seq = target.seq
+            self.last_seq, self.last_pose = target.seq, target.pose
             self.history.append(target.seq)
             self.streamed += 1
             return self._pose(target, now), target.opening_m

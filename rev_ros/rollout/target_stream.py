@@ -50,6 +50,21 @@ def _blend(old: np.ndarray, new: np.ndarray, w: float) -> np.ndarray:
     return np.concatenate([(1 - w) * old[:3] + w * new[:3], q if q[3] >= 0 else -q])
 
 
+def blend_splice(start: np.ndarray, old: list, chunk: list) -> list:
+    """`chunk` [(pose7, opening_m), ...] (its m-th target for the m-th instant after the splice
+    target) blended into the old continuation `old` [pose7, ...] (the same instants; its last
+    pose, else `start`, held beyond it) with the smoothstep over the chunk's first segment (up
+    to and including its end anchor, where the weight is 1: the anchor is exact)."""
+    anchor = next(m for m, (p, _) in enumerate(chunk) if np.array_equal(p, chunk[-1][0]))
+    length = anchor + 1
+    blended = []
+    for m, (pose, opening) in enumerate(chunk):
+        o = old[m] if m < len(old) else (old[-1] if old else start)
+        w = 1.0 if m >= length - 1 else smoothstep((m + 1) / length)
+        blended.append((_blend(o, np.asarray(pose, dtype=float), w) if w < 1.0 else pose, opening))
+    return blended
+
+
 class TargetStream:
     """Targets waiting to be streamed, the last one streamed, and splicing."""
 
@@ -130,15 +145,10 @@ class TargetStream:
             follow = list(follow)[streamed_since:] if len(chunk) > streamed_since else list(follow)[-1:]
         chunk = list(chunk)[streamed_since:] or [chunk[-1]]
         start = kept[-1].pose if kept else (self.last.pose if self.last is not None else chunk[0][0])
-        anchor = next(m for m, (p, _) in enumerate(chunk) if np.array_equal(p, chunk[-1][0]))
-        length = anchor + 1
         self.queue = deque(kept)
-        blended = []
-        for m, (pose, opening) in enumerate(chunk):
-            o = old[m] if m < len(old) else (old[-1] if old else start)
-            w = 1.0 if m >= length - 1 else smoothstep((m + 1) / length)
-            blended.append((_blend(o, np.asarray(pose, dtype=float), w) if w < 1.0 else pose, opening))
-        targets = self._targets(blended, follow)
-        self.queue.extend(targets)
-        self._send(('splice', seq, streamed_since, targets))
+        raw = self._targets(chunk, follow)
+        for target, (pose, _) in zip(raw, blend_splice(start, old, chunk)):
+            self.queue.append(Target(np.asarray(pose, dtype=float), target.opening_m, target.seq, target.follow))
+        # the player blends the raw plan into what it has queued itself (it may be further on)
+        self._send(('splice', seq, streamed_since, raw))
         return streamed_since
