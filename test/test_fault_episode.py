@@ -10,7 +10,12 @@ liveliness (target_liveliness_s; test_fault_kill.py proves that path with a 1 s 
 stale timeout (0.2 s) plus braking from a fast descent (README, kill -9 figures). Rest is a
 standstill window (_rest_time: every joint within 5 mrad for 0.3 s): the reported velocities
 chatter while the fingers hold the cube, and fresh-clone runs failed on that chatter and on a
-3 mrad slip of the wrist (1.09-2.02 s "moving", the command at rest after 0.11-0.25 s)."""
+3 mrad slip of the wrist (1.09-2.02 s "moving", the command at rest after 0.11-0.25 s).
+
+The episode after the restart may be tried twice: the policy itself fails some of these
+episodes (1 of 4 runs here on 2026-12-18 ended done and unsuccessful; its held-out SuR with a
+point is 96-97% in the README's tables), so one failure is the policy's, while a restart that
+broke the stack fails both. Every episode tried must end done."""
 import pytest
 
 pytest.importorskip('rclpy')
@@ -25,12 +30,12 @@ REST_WITHIN_S = 1.0
 
 def test_kill_9_of_policy_node_mid_episode_then_restart_and_succeed(tmp_path):
     point = sample_via_point('pick_place', 1000)[0]
-    r = kill_mid_episode('policy_node', tmp_path, checkpoint_path('pick_place'), point)
+    r = kill_mid_episode('policy_node', tmp_path, checkpoint_path('pick_place'), point, tries=2)
     assert r['episode_started'] and r['moving_at_kill'], r
     rest = {k: r.get(k) for k in ('rest_s', 'command_rest_s', 'last_speed_rad_s', 'driver_lag_s')}
     assert r['rest_s'] is not None and r['rest_s'] < REST_WITHIN_S, rest
     assert violation_total(r['commands']) == 0, r['commands']
-    after = r['episode_after_restart']
-    assert after == {**after, 'done': True, 'success': True}, after
+    after = r['episodes_after_restart']
+    assert all(e['done'] for e in after) and after[-1]['success'], after
     assert set(r['exit_codes'].values()) == {0}, r['exit_codes']
     assert not any(r['problems'].values()), r['problems']

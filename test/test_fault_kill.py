@@ -4,7 +4,9 @@ limits, and the killed part, restarted, takes over without a jump.
 sim_bridge_node and ik_node track a circle of targets streamed by the test. The victim is
 ik_node or sim_bridge_node; or a separate target streamer offering policy_node's DDS liveliness
 lease (ik_node's stale timeout raised to 1 s, so only its liveliness watch can stop the arm
-within 0.5 s); or a /sim/reset teleports the arm home while ik_node holds (the
+within 0.5 s), while the test goes on publishing the circle until the restart, as policy_node's
+stream process does for up to about 0.1 s after a kill -9 of the node (ik_node ignores targets
+from a streamer whose liveliness it lost; without that, this case fails); or a /sim/reset teleports the arm home while ik_node holds (the
 command ramps there, no jump). The killed policy_node is test_fault_episode.py (the real node
 mid-episode); `rev bench faults` also runs the stand-in 'target_source' victim here.
 """

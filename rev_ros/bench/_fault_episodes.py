@@ -83,16 +83,18 @@ def stack_ready(driver) -> bool:
 
 
 def kill_mid_episode(victim: str, log_dir, checkpoint, point, task: str = 'pick_place', seed: int = 1000,
-                     run_s: float = 2.5, after_s: float = 1.5) -> dict:
+                     run_s: float = 2.5, after_s: float = 1.5, tries: int = 1) -> dict:
     """Run an episode through the stack, SIGKILL `victim` `run_s` s into it, restart it after
-    `after_s`, then start a fresh episode with /sim/reset + /rev/reset and the same point.
+    `after_s`, then start a fresh episode with /sim/reset + /rev/reset and the same point; up
+    to `tries` such episodes while they fail (the policy's own failures, not the restart's).
 
     Returns:
         {'victim', 'moving_at_kill', 'rest_s' (simulated s from the kill until the arm is at rest;
         None for sim_bridge_node, whose arm died with it, and for recorder_node, whose loss must
         not stop the arm), 'episode_continued' (recorder_node: the policy's episode went on,
         running, holding or done), 'state_after_kill',
-        'episode_after_restart': {'done', 'success', 'wall_s'}, 'commands': command_violations
+        'episode_after_restart': {'done', 'success', 'wall_s'} (the last one tried),
+        'episodes_after_restart': all of those, in order, 'commands': command_violations
         (the worst ik_node process), 'exit_codes', 'problems' (processes not killed)}.
     """
     ns = fresh_namespace(f'ep_kill_{victim}')
@@ -127,16 +129,23 @@ def kill_mid_episode(victim: str, log_dir, checkpoint, point, task: str = 'pick_
         driver.wait_for(lambda: stack_ready(driver) and driver.policy_stamp > t_restart
                         and any(t > t_restart for t, *_ in driver.rec.states)
                         and _commanding_since(driver, t_restart_wall), 2 * STARTUP_S, list(procs.values()))
-        start = time.monotonic()
-        started = driver.start_episode(point)
-        done = started and driver.wait_for(lambda: driver.state() == 'done', EPISODE_TIMEOUT_S, list(procs.values()))
-        driver.spin_for(1.5)  # the arm settles, the last task status arrives
-        result['episode_after_restart'] = {'done': bool(done), 'success': driver.success(),
-                                           'wall_s': round(time.monotonic() - start, 1)}
+        episodes = result['episodes_after_restart'] = []
+        while len(episodes) < max(tries, 1) and not (episodes and episodes[-1]['success']):
+            episodes.append(_episode(driver, point, procs))
+        result['episode_after_restart'] = episodes[-1]
         result['commands'] = _worst_stream(driver.rec, t_kill_wall if victim == 'ik_node' else None)
     finally:
         stopped = shut_down(list(procs.values()), driver)
     return {**result, **stopped}
+
+
+def _episode(driver, point, procs) -> dict:
+    """/sim/reset + /rev/reset + `point`, until the policy is done: {'done', 'success', 'wall_s'}."""
+    start = time.monotonic()
+    started = driver.start_episode(point)
+    done = started and driver.wait_for(lambda: driver.state() == 'done', EPISODE_TIMEOUT_S, list(procs.values()))
+    driver.spin_for(1.5)  # the arm settles, the last task status arrives
+    return {'done': bool(done), 'success': driver.success(), 'wall_s': round(time.monotonic() - start, 1)}
 
 
 def _spin_until_rest(driver, t_kill: float, min_s: float, max_s: float = SETTLE_MAX_S) -> None:

@@ -385,7 +385,8 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
     frozen policy_node, seen only by ik_node's stale-target timeout); 'target_process' SIGKILLs
     a separate target streamer that offers policy_node's DDS liveliness lease (a killed
     policy_node), with ik_node's stale timeout raised to LIVELINESS_PROOF_TIMEOUT_S so that only
-    its liveliness watch can stop the arm in time; 'ik_node' and 'sim_bridge_node' are SIGKILLed
+    its liveliness watch can stop the arm in time, while this process goes on publishing the
+    circle until the restart (the remains of the killed node, which ik_node must ignore); 'ik_node' and 'sim_bridge_node' are SIGKILLed
     processes. Killed processes are restarted after `after_s`.
 
     Returns:
@@ -411,8 +412,10 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
     quat = _home_quaternion()
     kin = PiperKinematics()
 
-    def send(_t):
-        if victim != 'target_process':  # there the streamer process publishes the circle
+    remains = [False]  # target_process: from its kill to its restart, this process goes on
+
+    def send(_t):  # publishing the circle, as a stream process outliving a killed policy_node would
+        if victim != 'target_process' or remains[0]:  # else the streamer process publishes the circle
             driver.targets.publish(fm._pose(fm.circle_point(time.monotonic() - t0), quat))
     result = {'victim': victim}
     try:
@@ -428,6 +431,7 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
         t_kill, t_kill_wall = time.monotonic(), time.time()
         if victim in procs or victim == 'target_process':
             procs['target_streamer' if victim == 'target_process' else victim].kill()
+            remains[0] = victim == 'target_process'
             driver.spin_for(after_s, every=send)
         elif victim == 'sim_reset':
             result['reset_reply'] = driver.call_trigger(f'{driver.ns}/{topics.SIM_RESET}')
@@ -444,6 +448,7 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
         result['stop_reason'] = next((m for code, m in after if code in ('stale_target_stopping', 'holding')), '')
         t_restart = time.monotonic()
         if victim == 'target_process':
+            remains[0] = False
             procs['target_streamer'] = start('target_streamer')
         elif victim in procs:
             procs[victim] = start(victim)

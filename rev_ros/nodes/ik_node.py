@@ -128,12 +128,13 @@ class IkNode(Node):
         watch_parameters(self, lambda: self.cfg, self._apply_config, _check_config)
         self.gripper = GripperRamp(1.0 / self.cfg.rate_hz)  # starts at the first measured opening
         self._source_was_lost = False
+        self.streamer_gone = False  # liveliness lost and not back: targets are its remains, ignored
         self.q_measured = None
         self.target_position = None  # (3,) last accepted target, m
         self._last_warn = {}
         self._last_status = None
         self._last_status_time = -np.inf
-        self.counts = {'accepted': 0, 'rejected': 0}
+        self.counts = {'accepted': 0, 'rejected': 0, 'ignored': 0}
         self.cmd_pub = self.create_publisher(JointState, self.cfg.command_topic, qos.COMMANDS)
         self.status_pub = self.create_publisher(DiagnosticStatus, self.cfg.status_topic, qos.LATCHED)
         self.create_subscription(PoseStamped, self.cfg.target_topic, self.on_target, qos.COMMANDS)
@@ -230,13 +231,23 @@ class IkNode(Node):
                                  event_callbacks=events)
 
     def _on_target_liveliness(self, event) -> None:
-        """Every target streamer watched on liveliness_topic is gone: brake now."""
-        if event.alive_count > 0 or event.alive_count_change >= 0:
+        """Every target streamer watched on liveliness_topic is gone: brake now, and ignore
+        targets and gripper commands until one is alive again. What still arrives then comes
+        from the remains of the node that went (the stream process of a policy_node killed
+        with -9 publishes for up to about 0.1 s more, until the kernel has torn the node down):
+        following it would drive the arm on without the node that planned it."""
+        if event.alive_count > 0:
+            if self.streamer_gone:
+                self.streamer_gone = False
+                self.get_logger().info('a target streamer is alive again: accepting its targets')
+            return
+        if event.alive_count_change >= 0:
             return
         with self.lock:
+            self.streamer_gone = True
             self.servo.source_lost('target streamer gone (DDS liveliness lost)')
         self._warn('target streamer gone (its DDS liveliness lease on '
-                   f'{self.cfg.liveliness_topic} ran out): braking')
+                   f'{self.cfg.liveliness_topic} ran out): braking; its targets are ignored until one is alive again')
 
     def on_target(self, msg: PoseStamped) -> None:
         """Hand a tcp target to the servo (it validates); warn on rejection."""
@@ -244,6 +255,9 @@ class IkNode(Node):
             self._on_target(msg)
 
     def _on_target(self, msg: PoseStamped) -> None:
+        if self.streamer_gone:
+            self.counts['ignored'] += 1
+            return
         p, o = msg.pose.position, msg.pose.orientation
         verdict = self.servo.set_target((p.x, p.y, p.z), (o.x, o.y, o.z, o.w), self._now(),
                                         msg.header.frame_id)
@@ -264,7 +278,8 @@ class IkNode(Node):
             self._warn(f'gripper command {msg.data:.4g} m clamped to {opening:.4g} m '
                        f'({robot.GRIPPER_MIN_M} .. {robot.GRIPPER_MAX_M} m)', 'gripper_clamped')
         with self.lock:
-            self.gripper.set_goal(opening)
+            if not self.streamer_gone:
+                self.gripper.set_goal(opening)
 
     def on_timer(self) -> None:
         """One servo cycle: publish the joint command and, when due, the status."""
@@ -288,7 +303,7 @@ class IkNode(Node):
         level = 'error' if cmd.status in REJECTED else LEVEL_OF_STATUS.get(cmd.status, 'warn')
         ik = self.servo.last_ik
         values = {'status': cmd.status, 'targets_accepted': self.counts['accepted'],
-                  'targets_rejected': self.counts['rejected'],
+                  'targets_rejected': self.counts['rejected'], 'targets_ignored': self.counts['ignored'],
                   'max_joint_speed_rad_s': float(np.max(np.abs(cmd.qd)))}
         if ik is not None:
             values.update(position_error_m=ik.position_error_m,

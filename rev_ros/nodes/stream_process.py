@@ -18,6 +18,7 @@ is restarted when it dies: the node replays its queue to the new one (`on_restar
     a StreamPlayer command                     ('streamed', last_seq, streamed, dry_ticks)
     None (or the socket closing): exit
 """
+import os
 import signal
 import socket
 import struct
@@ -255,7 +256,11 @@ def _child(fd: int) -> int:
     player, lock = StreamPlayer(), threading.Lock()
     reported = [(player.last_seq, player.streamed, player.dry_ticks)]  # the node knows the start
 
+    parent = os.getppid()
+
     def tick():
+        if os.getppid() != parent:  # the node is gone (kill -9): its socket may not be closed yet
+            return
         with lock:
             out = player.next(time.monotonic())
             state = (player.last_seq, player.streamed, player.dry_ticks)
