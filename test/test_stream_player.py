@@ -1,11 +1,12 @@
 """StreamPlayer and TargetStream together: the node's queue (TargetStream) sends each change to
 the player, which streams one target per tick and may run ahead of the node; late splices skip
-exactly the instants already streamed, so the stream stays continuous."""
+the instants already streamed (but keep MIN_BLEND targets to blend), so the stream stays
+continuous."""
 import numpy as np
 import pytest
 
 from rev_ros.rollout.stream_player import StreamPlayer
-from rev_ros.rollout.target_stream import TargetStream
+from rev_ros.rollout.target_stream import MIN_BLEND, TargetStream
 
 
 def _line(start, end, n):
@@ -76,7 +77,28 @@ def test_a_splice_the_player_has_run_past_skips_the_instants_already_streamed(ah
     # be 4-8 cm here), at most a little more than the old 2 cm steps while the plans diverge
     assert np.max(steps) < 0.035, steps
     assert np.allclose(xyz[-1], new[-1][0][:3])   # and the new plan's anchor is reached exactly
-    assert len(streamed) == 3 + 8                 # one target per instant: none repeated or lost
+    skipped = min(ahead, 8 - MIN_BLEND)          # at least MIN_BLEND targets are left to blend
+    assert len(streamed) == 3 + ahead + 8 - skipped  # none repeated or lost
+
+
+@pytest.mark.parametrize('ahead', [5, 7])
+def test_a_very_late_splice_keeps_enough_targets_to_blend_without_a_jump(ahead):
+    """The new plan (9 targets to an anchor 8 cm to the side) arrives `ahead` ticks after its
+    splice target was streamed. Skipping all of them left 2-4 targets to blend into the anchor:
+    steps of 2.9 and 4.5 cm against the 1 cm of the stream (CI saw a 3.1 cm one over DDS). With
+    MIN_BLEND targets kept the plan runs a few ticks behind its time and no step exceeds 2 cm."""
+    stream, player = _pair()
+    old = _line([0.2, 0.0, 0.2], [0.32, 0.0, 0.2], 12)  # 1 cm per target along x
+    stream.push(old)
+    streamed = _play(player, 3 + ahead)
+    stream.sync(2)
+    new = _line(old[2][0][:3], [0.30, 0.08, 0.2], 9)
+    stream.splice(2, new)
+    streamed += _play(player, 14)
+    xyz = np.array([p[:3] for p, _ in streamed])
+    assert np.max(np.linalg.norm(np.diff(xyz, axis=0), axis=1)) < 0.021
+    assert np.allclose(xyz[-1], new[-1][0][:3])
+    assert len(streamed) == 3 + ahead + MIN_BLEND
 
 
 def test_unfollow_and_the_track_reach_the_player():

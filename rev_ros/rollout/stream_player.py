@@ -13,7 +13,8 @@ Commands (tuples, picklable; `apply`):
     ('splice', seq, first_m, [Target, ...])   a new plan (not blended) after target `seq`: its
                                               target m (counted from first_m) is for the m-th
                                               instant after `seq`; those whose instant has
-                                              already been streamed are skipped (never the last),
+                                              already been streamed are skipped (never the last,
+                                              nor so many that fewer than MIN_BLEND are left),
                                               and the rest is blended into what is queued here
                                               (TargetStream.splice's blend, from the stream as
                                               it is now: continuous however late the plan is)
@@ -32,7 +33,7 @@ from collections import deque
 import numpy as np
 
 from rev_ros.rollout.point_follow import PointTrack, follow_offset, shifted
-from rev_ros.rollout.target_stream import Target, blend_splice
+from rev_ros.rollout.target_stream import Target, blend_splice, splice_skip
 
 HISTORY = 512  # sequence numbers of the targets streamed last (late splices count them)
 
@@ -87,8 +88,9 @@ class StreamPlayer:
         kept = deque(t for t in self.queue if t.seq <= seq)
         old = [t.pose for t in self.queue if t.seq > seq]
         late = 0 if kept else sum(1 for s in self.history if s > seq)
-        skip = max(0, late - int(first_m))
-        targets = list(targets)[skip:] or list(targets)[-1:]
+        targets = list(targets)
+        skip = splice_skip([(t.pose,) for t in targets], late - int(first_m))
+        targets = targets[skip:] or targets[-1:]
         start = kept[-1].pose if kept else (self.last_pose if self.last_pose is not None else targets[0].pose)
         blended = blend_splice(start, old, [(t.pose, t.opening_m) for t in targets])
         self.queue = kept

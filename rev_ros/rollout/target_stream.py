@@ -13,7 +13,8 @@ with the smoothstep w_m = 3u^2 - 2u^3, u = m / L, over the new plan's first segm
 targets, up to and including its end anchor), so position and velocity are continuous at the
 splice and the anchor itself is exact (w = 1 there). When the plan comes late (t43 already
 streamed) the new plan's targets for the instants already past are skipped and the blend
-starts from the stream as it is now.
+starts from the stream as it is now; but at least MIN_BLEND targets are left to blend into
+the anchor (`splice_skip`): a plan later than that runs behind its time by the rest.
 
 A `sink` (rev_ros.rollout.stream_player.StreamPlayer.apply, or the pipe to the process that
 plays the stream) gets every change of the queue as a command; the owner then learns what was
@@ -23,6 +24,8 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+
+MIN_BLEND = 6  # targets (0.2 s at 30 Hz) a late splice keeps to blend into the new plan's anchor
 
 
 @dataclass
@@ -50,13 +53,34 @@ def _blend(old: np.ndarray, new: np.ndarray, w: float) -> np.ndarray:
     return np.concatenate([(1 - w) * old[:3] + w * new[:3], q if q[3] >= 0 else -q])
 
 
+def _anchor_index(chunk: list) -> int:
+    """Index of the chunk's end anchor: its first target at the chunk's last pose (a dwell
+    repeats it)."""
+    return next(m for m, (p, *_) in enumerate(chunk) if np.array_equal(p, chunk[-1][0]))
+
+
+def splice_skip(chunk: list, late: int) -> int:
+    """How many of `chunk`'s first targets a splice skips when their instants were streamed
+    `late` (>= 0) ticks ago: all of them, but never so many that fewer than MIN_BLEND targets
+    are left to blend into the end anchor. A plan later than that is played that much behind
+    its time instead: blended over a few targets, a plan that diverged from the stream by
+    6-8 cm made 3 cm steps between two targets (CI, a late splice under load).
+
+    Args:
+        chunk: [(pose7, opening_m, ...), ...] or [Target-like (pose, ...)], its end anchor last.
+        late: instants of the chunk already streamed.
+    """
+    if not chunk:
+        return 0
+    return int(min(max(late, 0), max(0, _anchor_index(chunk) + 1 - MIN_BLEND)))
+
+
 def blend_splice(start: np.ndarray, old: list, chunk: list) -> list:
     """`chunk` [(pose7, opening_m), ...] (its m-th target for the m-th instant after the splice
     target) blended into the old continuation `old` [pose7, ...] (the same instants; its last
     pose, else `start`, held beyond it) with the smoothstep over the chunk's first segment (up
     to and including its end anchor, where the weight is 1: the anchor is exact)."""
-    anchor = next(m for m, (p, _) in enumerate(chunk) if np.array_equal(p, chunk[-1][0]))
-    length = anchor + 1
+    length = _anchor_index(chunk) + 1
     blended = []
     for m, (pose, opening) in enumerate(chunk):
         o = old[m] if m < len(old) else (old[-1] if old else start)
@@ -140,7 +164,8 @@ class TargetStream:
             return 0
         kept = [t for t in self.queue if t.seq <= seq]
         old = [t.pose for t in self.queue if t.seq > seq]
-        streamed_since = 0 if kept or self.last is None else max(0, self.last.seq - seq)
+        late = 0 if kept or self.last is None else max(0, self.last.seq - seq)
+        streamed_since = splice_skip(chunk, late)
         if follow is not None:
             follow = list(follow)[streamed_since:] if len(chunk) > streamed_since else list(follow)[-1:]
         chunk = list(chunk)[streamed_since:] or [chunk[-1]]
