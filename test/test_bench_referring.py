@@ -1,5 +1,9 @@
-"""rev bench referring counts stale stops, not status reports."""
-from rev_ros.bench.referring import stale_stop_times
+"""rev bench referring counts stale stops, not status reports, and --probe-priority puts the
+probe's threads under SCHED_FIFO."""
+import subprocess
+import sys
+
+from rev_ros.bench.referring import _probe_threads_fifo, stale_stop_times
 
 
 def test_a_stale_stop_is_counted_once_however_long_it_holds():
@@ -12,8 +16,6 @@ def test_a_stale_stop_is_counted_once_however_long_it_holds():
 def test_probe_priority_puts_every_thread_of_the_probe_under_sched_fifo():
     """In a child process (the test process keeps its scheduling): threads started before the
     call are under SCHED_FIFO after it, or the refusal is said."""
-    import subprocess
-    import sys
     code = ('import os, threading, time\n'
             'from rev_ros.bench.referring import _probe_threads_fifo\n'
             'stop = threading.Event()\n'
@@ -26,9 +28,4 @@ def test_probe_priority_puts_every_thread_of_the_probe_under_sched_fifo():
         assert 'refused' in ' '.join(out)
     else:
         assert out[:2] == ['SCHED_FIFO', '7'] and int(out[2]) >= 2 and out[3] == 'True', out
-    assert _probe_threads_fifo_zero() == 'normal'
-
-
-def _probe_threads_fifo_zero():
-    from rev_ros.bench.referring import _probe_threads_fifo
-    return _probe_threads_fifo(0)
+    assert _probe_threads_fifo(0) == 'normal'

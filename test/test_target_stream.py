@@ -18,8 +18,7 @@ def _positions(stream):
 def test_splice_is_continuous_and_keeps_the_anchor():
     stream = TargetStream()
     stream.push(_line([0.3, 0.0, 0.2], [0.0, 0.005, 0.0], 10))  # moving +y at 15 cm/s
-    for _ in range(2):
-        stream.pop()
+    stream.sync(1)  # targets 0 and 1 were streamed
     splice = stream.splice_point(3)
     assert splice.seq == 5
     new = _line(splice.pose[:3], [0.005, 0.0, 0.0], 8)  # the new plan turns to +x
@@ -39,8 +38,7 @@ def test_late_plan_skips_the_streamed_instants():
     stream = TargetStream()
     stream.push(_line([0.3, 0.0, 0.2], [0.0, 0.005, 0.0], 6))
     splice = stream.splice_point(1)
-    for _ in range(4):          # the splice target (seq 1) and two more went out meanwhile
-        stream.pop()
+    stream.sync(3)              # the splice target (seq 1) and two more went out meanwhile
     new = _line(splice.pose[:3], [0.005, 0.0, 0.0], 8)
     assert stream.splice(splice.seq, new) == 2
     assert len(stream) == 6

@@ -131,13 +131,6 @@ class TargetStream:
             target.follow = ()
         self._send(('unfollow',))
 
-    def pop(self) -> Target | None:
-        """The next target to stream (None when the queue is empty)."""
-        if not self.queue:
-            return None
-        self.last = self.queue.popleft()
-        return self.last
-
     def sync(self, last_seq: int) -> list:
         """The player streamed up to target `last_seq`: drop the queued targets up to it (those
         it skipped in a late splice too) and return their sequence numbers."""
