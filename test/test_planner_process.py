@@ -1,7 +1,8 @@
 """PlannerProcess: policy_node's planner in a child process plans exactly what the same
 PolicyController plans on a thread, gives up a step on preempt, survives the death of its
 child (the request in flight fails with the reason, a new child takes over, `epoch` counts it),
-refuses a bad checkpoint in one line and keeps torch out of the node's process."""
+refuses a bad checkpoint in one line, keeps torch out of the node's process and plans under
+SCHED_FIFO when asked (planner_priority)."""
 import os
 import signal
 import subprocess
@@ -139,3 +140,25 @@ def test_the_node_side_never_imports_torch():
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == 'False'
+
+
+@pytest.mark.skipif(not hasattr(os, 'sched_getscheduler'), reason='Linux scheduling calls')
+def test_priority_puts_the_planning_thread_under_sched_fifo_once_loaded():
+    """The child plans on its main thread (one torch thread): that thread runs SCHED_FIFO at the
+    spec's priority where the kernel grants it (root, as CI here), and the normal scheduler
+    with priority 0."""
+    granted = _fifo_granted()
+    for priority, policy in ((10, os.SCHED_FIFO if granted else os.SCHED_OTHER), (0, os.SCHED_OTHER)):
+        planner = PlannerProcess(PolicySpec(CKPT, warm_up=False, priority=priority))
+        try:
+            assert os.sched_getscheduler(planner.pid) == policy, priority
+            if policy == os.SCHED_FIFO:
+                assert os.sched_getparam(planner.pid).sched_priority == priority
+        finally:
+            planner.stop()
+
+
+def _fifo_granted() -> bool:
+    out = subprocess.run([sys.executable, '-c', 'import os; os.sched_setscheduler(0, os.SCHED_FIFO, '
+                          'os.sched_param(1))'], capture_output=True)
+    return out.returncode == 0

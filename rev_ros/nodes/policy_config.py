@@ -39,11 +39,18 @@ class PolicyNodeConfig:
             time on a loaded machine (rev_ros.rollout.periodic), as ik_node's command loop
             does; refused without the permission (root or an rtprio limit), then a warning
             and the normal scheduler; 0 = the normal scheduler. Read at start-up.
+        planner_priority: SCHED_FIFO priority (1-99) of the planning thread of the planner
+            process (`planner:=process` only), set once the policy is loaded, so that a
+            re-plan for a new point is not queued behind the simulator and the other nodes on
+            a loaded machine; below stream_priority and ik_node's command_priority, so it
+            never delays a target or a joint command. Refused: a warning and the normal
+            scheduler; 0 = the normal scheduler. Read at start-up.
         lookahead: plan the next segment when this many targets remain queued (may exceed one
             segment: a deeper queue rides out slow planning steps on a loaded machine).
         adaptive_lookahead: plan earlier when planning is slow: the next segment is planned
             when the queue holds no more than the targets streamed during 1.5x the slowest of
-            the last 10 planning steps, plus two (never fewer than `lookahead`); a new point's
+            the last 10 planning steps (step_budget_ms before the first), plus two (never
+            fewer than `lookahead`); a new point's
             re-plan starts from a target that far ahead, timed by the slowest recent re-plans.
         camera_timeout_s: no image for this long holds the arm until images return.
         step_budget_ms: expected planning time; a step slower than this is warned about only
@@ -103,6 +110,7 @@ class PolicyNodeConfig:
     stream: str = 'process'
     control_rate_hz: float = 30.0
     stream_priority: int = 50
+    planner_priority: int = 20
     lookahead: int = 3
     adaptive_lookahead: bool = True
     camera_timeout_s: float = 0.5
@@ -153,7 +161,7 @@ LIVE = ('ddim_steps', 'tpp_every', 'adaptive_lookahead', 'gripper_guard', 'inter
         'time_scale_referring', 'referring_max_speed_mps', 'referring_dwell', 'referring_max_stretch', 'lead_moving_points',
         'point_lead_s', 'follow_moving_points', 'follow_max_offset_m', 'frame_aliases',
         'extra_frames', 'extra_frame_poses', 'workspace_min', 'workspace_max', 'max_reach_m')
-RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1.0, 1000.0), 'stream_priority': (0, 99),
+RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1.0, 1000.0), 'stream_priority': (0, 99), 'planner_priority': (0, 99),
           'lookahead': (0, 100), 'camera_timeout_s': (0.01, 60.0), 'step_budget_ms': (1.0, 10000.0),
           'joint_state_timeout_s': (0.01, 60.0), 'arm_jump_m': (0.001, 10.0), 'retarget_m': (0.0, 1.0),
           'min_replan_interval_s': (0.0, 10.0), 'referring_max_speed_mps': (0.01, 2.0),

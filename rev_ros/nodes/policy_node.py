@@ -185,7 +185,7 @@ class PolicyNode(Node):
         return PolicySpec(self.checkpoint, method=cfg.method, device=cfg.device, ddim_steps=cfg.ddim_steps or None,
                           tpp_every=cfg.tpp_every or None, interpolator=cfg.interpolator,
                           gripper_guard=gripper_guard_of(cfg), retarget_m=cfg.retarget_m,
-                          controller=self._controller_config(cfg))
+                          controller=self._controller_config(cfg), priority=cfg.planner_priority)
 
     @staticmethod
     def _controller_config(cfg):
@@ -645,9 +645,12 @@ class PolicyNode(Node):
 
     def _lookahead(self) -> int:
         """Queued targets at which the next segment is planned (see adaptive_lookahead)."""
-        if not self.cfg.adaptive_lookahead or not self.step_seconds:
+        if not self.cfg.adaptive_lookahead:
             return self.cfg.lookahead
-        return max(self.cfg.lookahead, self._targets_during(LOOKAHEAD_MARGIN * max(self.step_seconds)) + 2)
+        # before any step was timed, assume one takes the budget: the node's first steps ran
+        # the stream dry (133 ms, once a stale stop) at a load of 3-5 with the fixed lookahead
+        slowest = max(self.step_seconds, default=self.cfg.step_budget_ms / 1000.0)
+        return max(self.cfg.lookahead, self._targets_during(LOOKAHEAD_MARGIN * slowest) + 2)
 
     def _splice_ahead(self) -> int:
         """How many queued targets ahead a re-plan for new points starts (its plan should be

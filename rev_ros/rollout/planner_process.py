@@ -335,6 +335,7 @@ def _serve(conn: Connection, abort: _AbortWatch) -> int:
         policy.abort = abort
     if hasattr(policy, 'on_anchors'):
         policy.on_anchors = lambda anchors, ks: conn.send(('anchors', abort.current, anchors, ks))
+    _plan_with_priority(spec.priority)
     conn.send(('ready', info))
     while True:
         msg = conn.recv()
@@ -355,6 +356,14 @@ def _serve(conn: Connection, abort: _AbortWatch) -> int:
         seconds = time.perf_counter() - start
         chunk, segment, outcome = ([], None, '') if result is None else (result.chunk, result.segment, result.outcome)
         conn.send(('result', req_id, chunk, _plain(segment), seconds, outcome, error, controller.done))
+
+
+def _plan_with_priority(priority: int) -> None:
+    """Put this (the planning) thread under SCHED_FIFO `priority` (0: leave it); say so when refused."""
+    from rev_ros.rollout.periodic import refused_scheduling, set_fifo_scheduling
+    refused = refused_scheduling(priority, set_fifo_scheduling(priority))
+    if refused:
+        print(f'[policy_node] planner process: {refused}', file=sys.stderr, flush=True)
 
 
 def child_main(argv) -> int:

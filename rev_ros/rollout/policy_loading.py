@@ -24,6 +24,8 @@ class PolicySpec:
         retarget_m: RevPolicy.retarget_m, m.
         controller: the PolicyController's config.
         warm_up: trace the networks before the first request.
+        priority: SCHED_FIFO priority of the thread that plans, once loaded (PlannerProcess's
+            child only; 0: the normal scheduler).
     """
 
     checkpoint: str
@@ -36,6 +38,7 @@ class PolicySpec:
     retarget_m: float = 0.05
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     warm_up: bool = True
+    priority: int = 0
 
 
 @dataclass
