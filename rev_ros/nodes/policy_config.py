@@ -43,8 +43,11 @@ class PolicyNodeConfig:
             process (`planner:=process` only), set once the policy is loaded, so that a
             re-plan for a new point is not queued behind the simulator and the other nodes on
             a loaded machine; below stream_priority and ik_node's command_priority, so it
-            never delays a target or a joint command. Refused: a warning and the normal
-            scheduler; 0 = the normal scheduler. Read at start-up.
+            never delays a target or a joint command. Off by default: on the 2-core machine
+            20 made reactions faster (publish -> anchors p95 80-100 ms against 133-162 ms)
+            but the arm passed within 1 cm of fewer points (44-45 of 50 against 47-49), the
+            other nodes getting the CPU later. Refused: a warning and the normal scheduler;
+            0 = the normal scheduler. Read at start-up.
         lookahead: plan the next segment when this many targets remain queued (may exceed one
             segment: a deeper queue rides out slow planning steps on a loaded machine).
         adaptive_lookahead: plan earlier when planning is slow: the next segment is planned
@@ -110,7 +113,7 @@ class PolicyNodeConfig:
     stream: str = 'process'
     control_rate_hz: float = 30.0
     stream_priority: int = 50
-    planner_priority: int = 20
+    planner_priority: int = 0
     lookahead: int = 3
     adaptive_lookahead: bool = True
     camera_timeout_s: float = 0.5
