@@ -19,9 +19,18 @@ def _queued(stream, passes, chunk, ks, i=0, generation=None):
     passes.watch(segment, chunk, stream.queue, passes.generation if generation is None else generation)
 
 
+def _next(stream):
+    """Stream the next queued target as the node learns it from the player (sync): its seq."""
+    if not stream.queue:
+        return None
+    seq = stream.queue[0].seq
+    stream.sync(seq)
+    return seq
+
+
 def _stream_all(stream, passes):
-    while (target := stream.pop()) is not None:
-        passes.streamed(target.seq)
+    while (seq := _next(stream)) is not None:
+        passes.streamed(seq)
 
 
 def test_a_point_is_passed_when_its_anchor_target_goes_out_not_before():
@@ -29,9 +38,9 @@ def test_a_point_is_passed_when_its_anchor_target_goes_out_not_before():
     passes.new_list(1)
     _queued(stream, passes, _chunk(np.zeros(3), np.array([0.3, 0.0, 0.2])), ks=[1])
     for _ in range(5):
-        passes.streamed(stream.pop().seq)
+        passes.streamed(_next(stream))
     assert passes.passed == [False]
-    passes.streamed(stream.pop().seq)  # the anchor, the chunk's last target
+    passes.streamed(_next(stream))  # the anchor, the chunk's last target
     assert passes.passed == [True] and passes.all_passed
 
 
