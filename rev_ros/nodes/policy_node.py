@@ -244,6 +244,7 @@ class PolicyNode(Node):
         self.ik_seen = False
         self._reset_wanted = False    # a reset request waits for the planner
         self._streaming = False       # a target went out since the episode (re)started
+        self._held_first = None       # (result, follow, generation): the episode's first plan, see _queue_plan
         self.step_index = 0
         self.last_step_ms = 0.0
         self.last_replan_ms = 0.0    # new points -> their plan collected, the last time
@@ -470,6 +471,7 @@ class PolicyNode(Node):
             return False
         self.planner.invalidate()
         self.stream.clear()
+        self._held_first = None
         self.pending_points, self.pending_new, self.restart_reason = None, False, ''
         self.passes.new_list(len(self.points))
         self.tcp_trace = []
@@ -486,7 +488,8 @@ class PolicyNode(Node):
         is when its chunk starts: after the queue (or the queue up to `target`) has streamed."""
         d = self.depth_input
         depth, camera = (d.depth, d.camera) if d is not None else (None, None)
-        queued = len(self.stream) if target is None else next(
+        held = len(self._held_first[0].chunk) if self._held_first is not None else 0
+        queued = len(self.stream) + held if target is None else next(
             (n + 1 for n, t in enumerate(self.stream.queue) if t.seq == target.seq), 0)
         start = time.monotonic() + queued / self.cfg.control_rate_hz
         if target is None:
@@ -584,8 +587,9 @@ class PolicyNode(Node):
             for seq in streamed:
                 self.passes.streamed(seq)
             self._streaming = self._streaming or bool(streamed)
-            waiting = (self.episode_active and self.planner.busy and not self._streaming and not self.stream.queue
-                       and self.tcp_pose is not None)  # nothing planned yet this episode
+            waiting = (self.episode_active and (self.planner.busy or self._held_first is not None)
+                       and not self._streaming and not self.stream.queue
+                       and self.tcp_pose is not None)  # nothing queued yet this episode
             if waiting or self._player_hold:
                 self._player_hold = waiting
                 self.player.send(('hold', self.tcp_pose.copy() if waiting else None, self.gripper_m))
@@ -630,7 +634,8 @@ class PolicyNode(Node):
             self._reset_wanted = False
             self.planner.submit(self._observation(), 'reset', points=self.points)
         elif self.pending_points is not None and now - self.last_replan >= self.cfg.min_replan_interval_s:
-            target = self.stream.splice_point(self._splice_ahead())
+            # the episode's first plan is held back (nothing queued yet): plan from the measured pose
+            target = None if self._held_first is not None else self.stream.splice_point(self._splice_ahead())
             obs = self._observation(target)
             self.planner.submit(obs, 'splice', points=self.pending_points,
                                 seq=None if target is None else target.seq, new=self.pending_new, t=self.pending_t)
@@ -680,19 +685,43 @@ class PolicyNode(Node):
             self.last_step_ms = 1000.0 * result.seconds
             (self.splice_seconds if req.kind == 'splice' else self.step_seconds).append(result.seconds)
         follow = self._follow_weights(result)
-        if req.kind == 'reset' or (req.kind == 'splice' and (req.seq is None or self.stream.last is None)):
+        held, self._held_first = self._held_first, None
+        if req.kind == 'reset' or (req.kind == 'splice' and (req.seq is None or self.stream.last is None
+                                                           or held is not None)):
             self.stream.clear()
             self.passes.forget_all()
-            self.stream.push(result.chunk, follow)
+            if req.kind == 'reset' and result.chunk and not self.planner.done:
+                self._held_first = (result, follow, self._asked_generation)
+                self._show(result.segment)
+                return
+            self._queue_plan(result, follow, self._asked_generation)
         elif req.kind == 'splice':
             if result.chunk:
                 self.passes.forget_after(req.seq)
             self.stream.splice(req.seq, result.chunk, follow)
+            self._queue_plan(result, None, self._asked_generation, pushed=True)
         else:
+            if held is not None:
+                self._queue_plan(*held)
+            self._queue_plan(result, follow, self._asked_generation)
+
+    def _queue_plan(self, result, follow, generation, pushed: bool = False) -> None:
+        """Queue a plan's chunk (unless `pushed`: spliced already) and watch its anchors.
+
+        An episode's first plan (a reset) is held back until the next step is planned too
+        (_collect_plan): queued alone it gave the stream one segment (8 targets, 0.27 s) to
+        ride out the next planning step, which ran it dry at the start of episodes on the
+        loaded machine (133 ms, once a stale stop); meanwhile the hold pose is streamed."""
+        if not pushed:
             self.stream.push(result.chunk, follow)
         segment = result.segment
         if segment is not None:
-            self.passes.watch(segment, result.chunk, self.stream.queue, self._asked_generation)
+            self.passes.watch(segment, result.chunk, self.stream.queue, generation)
+        self._show(segment)
+
+    def _show(self, segment) -> None:
+        """Make `segment` the plan shown (anchors, markers, status)."""
+        if segment is not None:
             self.step_index = int(segment.i)
             self.ks = list(getattr(segment, 'ks', [segment.k]))
             self._plan_to_show = segment   # anchors and markers go out from the executor, not
