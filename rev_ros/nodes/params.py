@@ -4,9 +4,14 @@ Parameters are declared with rev_msgs_py.params (declare_from_dataclass, watch_p
 sim_bridge uses too.
 """
 import dataclasses
+import os
 import sys
+import threading
 
 from rev_msgs_py.stop_watch import STOP_DEADLINE_S, StopRequest, disarm_stop_deadline, enable_stack_dumps
+
+
+DESTROY_TIMEOUT_S = 5.0  # longest wait for rclpy's destroy_node at shutdown (_shutdown_quietly)
 
 
 def wants_help(argv=None) -> bool:
@@ -101,16 +106,44 @@ def _spin_until(node, stop: StopRequest, kind=None, poll_s: float = 0.1) -> None
 
 def _shutdown_quietly(name: str, node, on_exit) -> None:
     """on_exit, destroy the node (stopping its threads), then shut rclpy down; errors on the way
-    are reported in one line each, never as a traceback."""
+    are reported in one line each, never as a traceback.
+
+    destroy_node waits until nothing uses the node's handle any more, and once in CI that wait
+    never ended (a target streamer stopped after a kill -9 scenario: 15 s, then the stop
+    deadline). It gets DESTROY_TIMEOUT_S: after that the process says so and exits 0 at once,
+    its work (on_exit: a bag closed, a stream stopped) done; the operating system frees the rest."""
     import rclpy
     steps = []
     if node is not None:
         if on_exit is not None:
             steps.append(('on_exit', lambda: on_exit(node)))
-        steps.append(('destroy_node', node.destroy_node))
+        steps.append(('destroy_node', lambda: _within(node.destroy_node, DESTROY_TIMEOUT_S)))
     steps.append(('shutdown', rclpy.try_shutdown))
     for label, step in steps:
         try:
             step()
+        except TimeoutError as err:
+            print(f'[{name}] {label} during shutdown: {err}; exiting without it', flush=True)
+            sys.stderr.flush()
+            os._exit(0)
         except Exception as err:  # the process is ending: say what failed and go on
             print(f'[{name}] {label} during shutdown failed: {type(err).__name__}: {err}', flush=True)
+
+
+def _within(call, seconds: float) -> None:
+    """Run `call()` on a daemon thread; TimeoutError when it has not returned after `seconds`,
+    its own exception when it raised."""
+    done, errors = threading.Event(), []
+
+    def run():
+        try:
+            call()
+        except BaseException as err:  # noqa: BLE001 - handed to the caller
+            errors.append(err)
+        finally:
+            done.set()
+    threading.Thread(target=run, name='shutdown_step', daemon=True).start()
+    if not done.wait(seconds):
+        raise TimeoutError(f'not finished after {seconds:.0f} s')
+    if errors:
+        raise errors[0]
