@@ -634,8 +634,10 @@ class PolicyNode(Node):
             self._reset_wanted = False
             self.planner.submit(self._observation(), 'reset', points=self.points)
         elif self.pending_points is not None and now - self.last_replan >= self.cfg.min_replan_interval_s:
-            # the episode's first plan is held back (nothing queued yet): plan from the measured pose
-            target = None if self._held_first is not None else self.stream.splice_point(self._splice_ahead())
+            if self._held_first is not None:  # the episode's first plan: queue it now, splice into it
+                held, self._held_first = self._held_first, None
+                self._queue_plan(*held)
+            target = self.stream.splice_point(self._splice_ahead())
             obs = self._observation(target)
             self.planner.submit(obs, 'splice', points=self.pending_points,
                                 seq=None if target is None else target.seq, new=self.pending_new, t=self.pending_t)
