@@ -688,8 +688,7 @@ class PolicyNode(Node):
             (self.splice_seconds if req.kind == 'splice' else self.step_seconds).append(result.seconds)
         follow = self._follow_weights(result)
         held, self._held_first = self._held_first, None
-        if req.kind == 'reset' or (req.kind == 'splice' and (req.seq is None or self.stream.last is None
-                                                           or held is not None)):
+        if req.kind == 'reset' or (req.kind == 'splice' and (req.seq is None or self.stream.last is None)):
             self.stream.clear()
             self.passes.forget_all()
             if req.kind == 'reset' and result.chunk and not self.planner.done:
