@@ -29,3 +29,18 @@ def test_probe_priority_puts_every_thread_of_the_probe_under_sched_fifo():
     else:
         assert out[:2] == ['SCHED_FIFO', '7'] and int(out[2]) >= 2 and out[3] == 'True', out
     assert _probe_threads_fifo(0) == 'normal'
+
+
+def test_approach_timing_says_when_the_anchor_was_commanded_and_when_the_arm_came_closest():
+    """A tcp that passes the point 0.4 s after its anchor target was streamed, 10 cm behind it."""
+    import numpy as np
+    from rev_ros.bench.referring import _approach_timing
+    point = np.array([0.3, 0.0, 0.2])
+    targets = [(1.0 + 0.1 * n, point + [0.01 * (n - 5), 0, 0] if n < 5 else point) for n in range(8)]
+    tcp = [(1.0 + 0.05 * n, point + [0.025 * (n - 18), 0, 0]) for n in range(30)]
+    out = _approach_timing(targets, tcp, point, t_pub=0.9)
+    assert abs(out['anchor_streamed_s'] - 0.6) < 1e-9 and abs(out['anchor_held_s'] - 0.2) < 1e-9
+    assert abs(out['tcp_closest_s'] - 1.0) < 1e-9
+    assert abs(out['lag_at_anchor_cm'] - 20.0) < 1e-6
+    assert abs(out['tcp_speed_at_closest_mps'] - 0.5) < 1e-9
+    assert _approach_timing([], tcp[:1], point, 0.0)['tcp_closest_s'] is None

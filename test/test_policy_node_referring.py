@@ -255,6 +255,35 @@ def test_4b_the_targets_at_a_moving_points_anchor_follow_it(user):
     near = np.sort(error)[:8]
     assert run >= 5, (f'the longest run of targets within 2 mm of the moving point is {run} '
                       f'(the closest: {np.round(1000 * near, 1).tolist()} mm)')
+
+
+def _anchor_run(fake, point, since) -> int:
+    """The longest run of streamed targets within 1 mm of `point` since `since`."""
+    got = fake.target_positions(since)
+    return _longest_run(np.linalg.norm(got - point, axis=1) < 1e-3) if len(got) else 0
+
+
+def test_4c_a_referring_anchor_waits_for_the_arm_up_to_reach_max_hold_s(user):
+    """The fake arm never moves, so it never reaches the point: the anchor target is streamed
+    for its dwell and then again for reach_max_hold_s (0.6 s, 18 targets at 30 Hz); with the
+    wait switched off live (0 s) only the anchor and its 4 dwell targets hold it."""
+    _proc, fake = user
+    point = np.array([0.28, 0.08, 0.22])
+    try:
+        for hold_s, low, high in ((0.6, 5 + 15, 5 + 21), (0.0, 5, 5)):
+            assert fake.set_param('reach_max_hold_s', hold_s).successful
+            _restart(fake)
+            t0 = time.monotonic()
+            fake.point_pub.publish(make_point_stamped(point))
+            assert fake.spin_until(lambda: all(_values(fake).get('passed') or [False]), 20.0), _values(fake)
+            fake.spin_for(1.0)
+            run = _anchor_run(fake, point, t0)
+            assert low <= run <= high, f'reach_max_hold_s {hold_s}: the anchor was streamed {run} times in a row'
+    finally:
+        fake.set_param('reach_max_hold_s', 0.6)
+
+
+def test_5_live_parameters_and_frame_aliases(user):
     _proc, fake = user
     _restart(fake)
     res = fake.set_param('workspace_max', [0.2, 0.2, 0.2])

@@ -110,3 +110,37 @@ def test_time_scaling_extends_the_step_limit(lift_world, servo):
     assert r.steps == 80   # 10 chunks of 8: the 40 added targets extended the 60-step limit
     r = run_episode(lift_world, Slowing(), servo, 0, max_steps=20)
     assert r.steps < 80
+
+
+def test_a_referring_anchor_is_issued_again_until_the_arm_has_reached_it(lift_world, servo):
+    """A chunk that jumps 12 cm in one target and marks it as a referring anchor (reach_index):
+    the rollout issues it again until the tcp is within the tolerance (the waits extending the
+    step limit), and without the mark goes straight on."""
+    from rev_ros.rollout.reach_hold import ReachHold
+    lift_world.reset(0)
+    start = lift_world.tcp_pose().copy()
+    far = start.copy()
+    far[2] += 0.12
+
+    class Jump:
+        def __init__(self, mark):
+            self.mark, self.cfg = mark, type('Cfg', (), {'reach': ReachHold(0.005, 2.0)})()
+
+        def reset(self, obs):
+            self.chunks, self.reach_index = 0, None
+
+        def next_chunk(self, obs):
+            self.chunks += 1
+            if self.chunks > 1:
+                return []
+            self.reach_index = 0 if self.mark else None
+            return [(far, 0.08), (start, 0.08)]
+
+    waited = run_episode(lift_world, Jump(True), servo, 0, max_steps=2, image_every_chunk=False)
+    straight = run_episode(lift_world, Jump(False), servo, 0, max_steps=2, image_every_chunk=False)
+    assert straight.steps == 2
+    gaps = np.linalg.norm(waited.tcp_positions - far[:3], axis=1)
+    assert waited.steps > 5 and waited.targets.shape[0] == waited.steps  # issued again, within the limit
+    assert np.all(waited.targets[:-1, :3] == far[:3]) and np.array_equal(waited.targets[-1], start)
+    assert gaps[-2] <= 0.005 < gaps[-3]   # it went on at the first sample within the tolerance
+    assert np.linalg.norm(straight.tcp_positions - far[:3], axis=1).min() > 0.05

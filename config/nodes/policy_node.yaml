@@ -29,6 +29,8 @@ policy_node:
     referring_max_speed_mps: 0.15
     referring_dwell: 4
     referring_max_stretch: 16.0  # a time-scaled segment lasts at most 16x its plan (unreachable points)
+    reach_tolerance_m: 0.005  # a referring anchor's last target is streamed again until the tcp is this close, m
+    reach_max_hold_s: 0.6     # for at most this long (0: never wait), s
     lead_moving_points: true  # aim a moving point where it will be when the arm gets there
     point_lead_s: 0.1         # lead beyond the planned time to the anchor (servo lag), s
     follow_moving_points: true  # targets near a moving point's anchor follow the point as they are streamed

@@ -188,6 +188,35 @@ def _measure_point(probe, point, t_pub, t_end) -> dict:
     cmd = np.array([p for _, p in targets])
     out['commanded_closest_cm'] = float(100 * np.min(np.linalg.norm(cmd - point, axis=1))) if len(cmd) else None
     out['ik_statuses'] = sorted({text for t, text, _ in probe.ik if t_pub <= t <= t_end})
+    out.update(_approach_timing(targets, [(t, p) for t, p in probe.tcp if t_pub <= t <= t_end], point, t_pub))
+    return out
+
+
+def _approach_timing(targets, tcp, point, t_pub) -> dict:
+    """When the anchor was commanded and when the arm came closest, to tell a late arm from a
+    missed plan (s after the publish; distances cm; None where there is nothing to time).
+
+    Args:
+        targets: [(arrival s, (3,) position m)] of rev/target_pose in the point's window.
+        tcp: [(arrival s, (3,) position m)] of end_pose in the window.
+        point: (3,) the referring point, m.
+    """
+    out = {'anchor_streamed_s': None, 'anchor_held_s': None, 'lag_at_anchor_cm': None,
+           'tcp_closest_s': None, 'tcp_speed_at_closest_mps': None}
+    at = [t for t, p in targets if t >= t_pub and np.linalg.norm(p - point) < 1e-3]
+    if len(tcp) < 2:
+        return out
+    times = np.array([t for t, _ in tcp])
+    pos = np.array([p for _, p in tcp])
+    dist = np.linalg.norm(pos - point, axis=1)
+    n = int(np.argmin(dist))
+    out['tcp_closest_s'] = float(times[n] - t_pub)
+    a, b = max(n - 1, 0), min(n + 1, len(times) - 1)
+    if times[b] > times[a]:
+        out['tcp_speed_at_closest_mps'] = float(np.linalg.norm(pos[b] - pos[a]) / (times[b] - times[a]))
+    if at:
+        out['anchor_streamed_s'], out['anchor_held_s'] = float(at[0] - t_pub), float(at[-1] - at[0])
+        out['lag_at_anchor_cm'] = float(100 * dist[min(int(np.searchsorted(times, at[0])), len(dist) - 1)])
     return out
 
 

@@ -75,6 +75,10 @@ class PolicyNodeConfig:
         referring_max_speed_mps: tcp speed limit on those segments, m/s.
         referring_dwell: targets holding a referring anchor once it is reached.
         referring_max_stretch: a time-scaled segment lasts at most this many times its plan.
+        reach_tolerance_m: the last target of a referring anchor's dwell is streamed again
+            while the measured tcp is farther than this from it (rev_ros.rollout.reach_hold):
+            the stream waits for the arm at the point, m.
+        reach_max_hold_s: that wait lasts at most this long (0: never wait), s.
         lead_moving_points: aim a moving point (one re-targeted by small moves) at where it will
             be when the arm reaches its anchor, from its velocity over the last 0.5 s
             (rev_ros.rollout.policy_controller).
@@ -130,6 +134,8 @@ class PolicyNodeConfig:
     referring_max_speed_mps: float = 0.15
     referring_dwell: int = 4
     referring_max_stretch: float = 16.0
+    reach_tolerance_m: float = 0.005
+    reach_max_hold_s: float = 0.6
     lead_moving_points: bool = True
     point_lead_s: float = 0.1
     follow_moving_points: bool = True
@@ -161,14 +167,14 @@ SHOULDER = np.array([0.0, 0.0, 0.123])  # joint2 axis height above base_link (m)
 # read-only (topics, rates, checkpoint, device: a change needs a restart).
 LIVE = ('ddim_steps', 'tpp_every', 'adaptive_lookahead', 'gripper_guard', 'interpolator', 'camera_timeout_s', 'step_budget_ms',
         'joint_state_timeout_s', 'arm_jump_m', 'retarget_m', 'max_path_points', 'min_replan_interval_s',
-        'time_scale_referring', 'referring_max_speed_mps', 'referring_dwell', 'referring_max_stretch', 'lead_moving_points',
+        'time_scale_referring', 'referring_max_speed_mps', 'referring_dwell', 'referring_max_stretch', 'reach_tolerance_m', 'reach_max_hold_s', 'lead_moving_points',
         'point_lead_s', 'follow_moving_points', 'follow_max_offset_m', 'frame_aliases',
         'extra_frames', 'extra_frame_poses', 'workspace_min', 'workspace_max', 'max_reach_m')
 RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1.0, 1000.0), 'stream_priority': (0, 99), 'planner_priority': (0, 99),
           'lookahead': (0, 100), 'camera_timeout_s': (0.01, 60.0), 'step_budget_ms': (1.0, 10000.0),
           'joint_state_timeout_s': (0.01, 60.0), 'arm_jump_m': (0.001, 10.0), 'retarget_m': (0.0, 1.0),
           'min_replan_interval_s': (0.0, 10.0), 'referring_max_speed_mps': (0.01, 2.0),
-          'referring_dwell': (0, 100), 'referring_max_stretch': (1.0, 1000.0), 'point_lead_s': (0.0, 5.0), 'follow_max_offset_m': (0.0, 1.0), 'target_liveliness_s': (0.0, 10.0), 'max_reach_m': (0.05, 2.0), 'camera_width': (0, 100000),
+          'referring_dwell': (0, 100), 'referring_max_stretch': (1.0, 1000.0), 'reach_tolerance_m': (0.0005, 0.5), 'reach_max_hold_s': (0.0, 10.0), 'point_lead_s': (0.0, 5.0), 'follow_max_offset_m': (0.0, 1.0), 'target_liveliness_s': (0.0, 10.0), 'max_reach_m': (0.05, 2.0), 'camera_width': (0, 100000),
           'camera_height': (0, 100000), 'max_path_points': (1, 1000)}
 INTERPOLATOR_NAMES = ('ldh', 'linear', 'cubic', 'min_snap')
 PLANNER_KINDS = ('process', 'thread')

@@ -65,6 +65,7 @@ from rev_ros.rollout.observation import LiveObservation
 from rev_ros.rollout.periodic import PeriodicThread, refused_scheduling
 from rev_ros.rollout.planner_thread import PlannerThread
 from rev_ros.rollout.point_follow import PointTrack, follow_weights
+from rev_ros.rollout.reach_hold import ReachHold, reach_index
 from rev_ros.rollout.point_passes import PointPasses
 from rev_ros.rollout.target_stream import TargetStream
 
@@ -159,7 +160,9 @@ class PolicyNode(Node):
             return [('append', list(self.stream.queue))]
 
     def _send_follow(self, cfg) -> None:
+        """How the player follows moving points and waits for the arm at a referring anchor."""
         self.player.send(('follow', cfg.follow_moving_points, cfg.point_lead_s, cfg.follow_max_offset_m))
+        self.player.send(('reach', cfg.reach_tolerance_m, cfg.reach_max_hold_s))
 
     def _set_player_open(self, is_open: bool) -> None:
         if is_open != self._player_open:
@@ -195,7 +198,8 @@ class PolicyNode(Node):
                                 referring_dwell=cfg.referring_dwell,
                                 referring_max_stretch=cfg.referring_max_stretch, lead_moving_points=cfg.lead_moving_points,
                                 point_lead_s=cfg.point_lead_s, follow_moving_points=cfg.follow_moving_points,
-                                follow_max_offset_m=cfg.follow_max_offset_m)
+                                follow_max_offset_m=cfg.follow_max_offset_m,
+                                reach=ReachHold(cfg.reach_tolerance_m, cfg.reach_max_hold_s))
 
     def _apply_config(self, cfg):
         """A live parameter change (validated by check_config) takes effect now."""
@@ -346,6 +350,8 @@ class PolicyNode(Node):
                 self.jump_time = time.monotonic()
         self.tcp_pose, self.q6, self.last_joint_time = tcp, np.asarray(q, dtype=float), time.monotonic()
         self.last_joint_stamp = stamp
+        if self.episode_active and getattr(self, 'player', None) is not None:  # a referring anchor waits for it
+            self.player.send(('tcp', tcp[:3].copy(), self.last_joint_time))
         if gripper is not None and np.isfinite(gripper):
             self.gripper_m = float(gripper)
         now = time.monotonic()
@@ -699,7 +705,7 @@ class PolicyNode(Node):
         elif req.kind == 'splice':
             if result.chunk:
                 self.passes.forget_after(req.seq)
-            self.stream.splice(req.seq, result.chunk, follow)
+            self.stream.splice(req.seq, result.chunk, follow, reach_index(result.segment, len(result.chunk)))
             self._queue_plan(result, None, self._asked_generation, pushed=True)
         else:
             if held is not None:
@@ -714,7 +720,7 @@ class PolicyNode(Node):
         ride out the next planning step, which ran it dry at the start of episodes on the
         loaded machine (133 ms, once a stale stop); meanwhile the hold pose is streamed."""
         if not pushed:
-            self.stream.push(result.chunk, follow)
+            self.stream.push(result.chunk, follow, reach_index(result.segment, len(result.chunk)))
         segment = result.segment
         if segment is not None:
             self.passes.watch(segment, result.chunk, self.stream.queue, generation)

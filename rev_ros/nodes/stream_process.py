@@ -36,7 +36,7 @@ START_TIMEOUT_S = 60.0
 RESPAWN_DELAY_S = 0.5
 SEND_TIMEOUT_S = 0.5  # a child that reads no command for this long is hung: it is killed and replaced
 HUNG_S = 1.0          # a child that should be streaming and reports nothing for this long is killed too
-STICKY = ('open', 'expecting', 'follow', 'hold')  # commands whose last value a new child gets
+STICKY = ('open', 'expecting', 'follow', 'hold', 'reach')  # commands whose last value a new child gets
 
 
 @dataclass

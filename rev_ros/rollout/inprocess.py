@@ -12,6 +12,8 @@ The controller protocol (duck-typed)::
     controller.reset(obs)                    # once, after the world reset
     controller.next_chunk(obs) -> [(pose7, gripper_opening_m), ...]   # [] = done
     controller.live_target(m, pose7, t_s) -> pose7   # optional: target m of the chunk as issued at t_s
+    controller.reach_index, controller.cfg.reach     # optional: target m of the chunk is issued again
+                                                     # while the arm has not reached it (reach_hold)
 
 `obs` is a SimObservation rendered fresh at the chunk boundary.
 """
@@ -222,9 +224,10 @@ def run_episode(world, controller, servo, seed: int, *, max_steps: int | None = 
         controller.set_referring_point(point)
     track = _Track(world, point, extra_points)
     live = getattr(controller, 'live_target', None)  # a target as streamed now (a moving point followed)
-    steps = 0
+    reach = getattr(getattr(controller, 'cfg', None), 'reach', None)  # a referring anchor waits for the arm
+    steps, waited = 0, 0
     def limit():
-        return max_steps + int(getattr(controller, 'added_steps', 0))
+        return max_steps + int(getattr(controller, 'added_steps', 0)) + waited
 
     while steps < limit():
         chunk = controller.next_chunk(obs)
@@ -232,14 +235,19 @@ def run_episode(world, controller, servo, seed: int, *, max_steps: int | None = 
             break
         if on_chunk is not None:
             on_chunk(chunk, obs)
+        wait_at = getattr(controller, 'reach_index', None) if reach is not None else None
         for m, (pose7, opening) in enumerate(chunk):
             if steps >= limit():
                 break
-            if live is not None:
-                pose7 = live(m, pose7, world.time_s)
-            track.target(pose7, opening)
-            _hold_target(world, servo, pose7, opening, substeps, rec, track)
-            steps += 1
+            start = world.time_s
+            while True:  # once, or again while the arm has not reached a referring anchor (reach_hold)
+                target = live(m, pose7, world.time_s) if live is not None else pose7
+                track.target(target, opening)
+                _hold_target(world, servo, target, opening, substeps, rec, track)
+                steps += 1
+                if m != wait_at or not reach.keeps(target[:3], world.tcp_position(), world.time_s - start):
+                    break
+                waited += 1
         obs = observe(world, image_every_chunk)
     return track.result(steps, rec, seed)
 

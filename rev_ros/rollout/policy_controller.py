@@ -34,6 +34,7 @@ import numpy as np
 
 from rev_ros.arm import robot
 from rev_ros.rollout.point_follow import PointTrack, follow_offset, follow_weights, shifted
+from rev_ros.rollout.reach_hold import ReachHold, reach_index
 
 
 @dataclass
@@ -56,6 +57,8 @@ class ControllerConfig:
         follow_moving_points: shift the targets around a moving point's anchor to where the
             point is when they are streamed (rev_ros.rollout.point_follow).
         follow_max_offset_m: cap of that shift, m.
+        reach: how the last target of a referring anchor's dwell waits for the arm
+            (rev_ros.rollout.reach_hold; `reach_index` says which target of a chunk that is).
     """
 
     open_opening_m: float = robot.GRIPPER_MAX_M
@@ -72,6 +75,7 @@ class ControllerConfig:
     max_point_lead_m: float = 0.15
     follow_moving_points: bool = True
     follow_max_offset_m: float = 0.08
+    reach: ReachHold = ReachHold()
 
 
 def opening_to_binary(opening_m: float) -> float:
@@ -106,6 +110,7 @@ class PolicyController:
         self.track = PointTrack()  # the positions given with their times (moving points)
         self._chunk_poses = []     # target poses of the last chunk
         self._follow = None        # per target of it, the points it follows (made by live_target)
+        self.reach_index = None    # the target of the last chunk that waits for the arm (cfg.reach)
 
     @property
     def referring_point(self):
@@ -116,7 +121,7 @@ class PolicyController:
         """Start an episode from the observed tcp pose (SimObservation-like: tcp_pose, gripper_m)."""
         self.policy.reset(np.asarray(obs.tcp_pose, dtype=float), opening_to_binary(obs.gripper_m))
         self.last_segment = None
-        self._chunk_poses, self._follow = [], None
+        self._chunk_poses, self._follow, self.reach_index = [], None, None
         self.added_steps = 0  # targets added by time scaling this episode (they extend its time limit)
         if self.referring_points:
             self.set_referring_points(self.referring_points)
@@ -203,6 +208,7 @@ class PolicyController:
         chunk = [(pose.copy(), self._opening(g)) for pose, g in zip(segment.poses[1:], segment.gripper[1:])]
         chunk = self._scaled(segment, chunk, getattr(obs, 'q6', None))
         self._chunk_poses, self._follow = [p for p, _ in chunk], None
+        self.reach_index = reach_index(segment, len(chunk))
         return chunk
 
     def live_target(self, m: int, pose7, t: float) -> np.ndarray:

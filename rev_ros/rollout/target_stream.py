@@ -31,13 +31,15 @@ MIN_BLEND = 6  # targets (0.2 s at 30 Hz) a late splice keeps to blend into the 
 @dataclass
 class Target:
     """One streamed target: pose (7,) x y z qx qy qz qw (m), gripper opening (m), sequence number,
-    and the moving points it follows when it is streamed ((j, w, anchor_xyz) entries,
-    rev_ros.rollout.point_follow; () for none)."""
+    the moving points it follows when it is streamed ((j, w, anchor_xyz) entries,
+    rev_ros.rollout.point_follow; () for none), and whether it is streamed again until the arm
+    has reached it (`reach`: a referring anchor's last target, rev_ros.rollout.reach_hold)."""
 
     pose: np.ndarray
     opening_m: float
     seq: int
     follow: tuple = ()
+    reach: bool = False
 
 
 def smoothstep(u: float) -> float:
@@ -75,6 +77,16 @@ def splice_skip(chunk: list, late: int) -> int:
     return int(min(max(late, 0), max(0, _anchor_index(chunk) + 1 - MIN_BLEND)))
 
 
+def _index_after_skip(m, skipped: int, count: int) -> int | None:
+    """Where target m (None: none) of a `count`-target chunk is once its first `skipped` are
+    dropped (a chunk skipped whole keeps its last target); None if it was dropped."""
+    if m is None:
+        return None
+    if skipped >= count:
+        return 0 if m == count - 1 else None
+    return m - skipped if m >= skipped else None
+
+
 def blend_splice(start: np.ndarray, old: list, chunk: list) -> list:
     """`chunk` [(pose7, opening_m), ...] (its m-th target for the m-th instant after the splice
     target) blended into the old continuation `old` [pose7, ...] (the same instants; its last
@@ -110,18 +122,19 @@ class TargetStream:
         self.queue.clear()
         self._send(('clear',))
 
-    def push(self, chunk, follow=None) -> None:
-        """Append [(pose7, opening_m), ...] (`follow`: the follow entries of each, or None)."""
-        targets = self._targets(chunk, follow)
+    def push(self, chunk, follow=None, reach=None) -> None:
+        """Append [(pose7, opening_m), ...] (`follow`: the follow entries of each, or None;
+        `reach`: the index of the target that holds for the arm, or None)."""
+        targets = self._targets(chunk, follow, reach)
         self.queue.extend(targets)
         self._send(('append', targets))
 
-    def _targets(self, chunk, follow) -> list:
-        """Targets with the next sequence numbers."""
+    def _targets(self, chunk, follow, reach=None) -> list:
+        """Targets with the next sequence numbers (target `reach` of them holds for the arm)."""
         targets = []
         for m, (pose, opening) in enumerate(chunk):
             entries = follow[m] if follow is not None and m < len(follow) else ()
-            targets.append(Target(np.asarray(pose, dtype=float), float(opening), self._next_seq, entries))
+            targets.append(Target(np.asarray(pose, dtype=float), float(opening), self._next_seq, entries, m == reach))
             self._next_seq += 1
         return targets
 
@@ -146,9 +159,10 @@ class TargetStream:
             return self.queue[min(max(int(ahead), 0), len(self.queue) - 1)]
         return self.last
 
-    def splice(self, seq: int, chunk, follow=None) -> int:
+    def splice(self, seq: int, chunk, follow=None, reach=None) -> int:
         """Continue after target `seq` with `chunk` (planned from that target's pose; `follow`:
-        the follow entries of each of its targets, or None).
+        the follow entries of each of its targets, or None; `reach`: the index in `chunk` of
+        the target that holds for the arm, or None).
 
         Returns:
             How many targets of `chunk` were skipped because their time had already passed.
@@ -161,12 +175,14 @@ class TargetStream:
         streamed_since = splice_skip(chunk, late)
         if follow is not None:
             follow = list(follow)[streamed_since:] if len(chunk) > streamed_since else list(follow)[-1:]
+        reach = _index_after_skip(reach, streamed_since, len(chunk))
         chunk = list(chunk)[streamed_since:] or [chunk[-1]]
         start = kept[-1].pose if kept else (self.last.pose if self.last is not None else chunk[0][0])
         self.queue = deque(kept)
-        raw = self._targets(chunk, follow)
+        raw = self._targets(chunk, follow, reach)
         for target, (pose, _) in zip(raw, blend_splice(start, old, chunk)):
-            self.queue.append(Target(np.asarray(pose, dtype=float), target.opening_m, target.seq, target.follow))
+            self.queue.append(Target(np.asarray(pose, dtype=float), target.opening_m, target.seq, target.follow,
+                                     target.reach))
         # the player blends the raw plan into what it has queued itself (it may be further on)
         self._send(('splice', seq, streamed_since, raw))
         return streamed_since
