@@ -685,10 +685,12 @@ class PolicyNode(Node):
             arrived, submitted = getattr(self, '_splice_timing', (None, None))
             if arrived is not None:
                 self.last_replan_ms = 1000.0 * (time.monotonic() - arrived)
+                stages = ', '.join(f'{k[:-3]} {v:.0f}' for k, v in (getattr(result.segment, 'timings', None) or {}).items()
+                                   if k != 'total_ms')
                 self.get_logger().info(
                     f're-plan for new points: waited {1000 * (submitted - arrived):.0f} ms for the planner, '
-                    f'planned in {1000 * result.seconds:.0f} ms, collected {1000 * (time.monotonic() - arrived):.0f} ms '
-                    f'after the points arrived')
+                    f'planned in {1000 * result.seconds:.0f} ms ({stages} ms), collected '
+                    f'{1000 * (time.monotonic() - arrived):.0f} ms after the points arrived')
         if result.segment is not None:
             self.last_step_ms = 1000.0 * result.seconds
             (self.splice_seconds if req.kind == 'splice' else self.step_seconds).append(result.seconds)

@@ -29,7 +29,7 @@ import time
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 
-from rev_ros.rollout.periodic import PeriodicThread
+from rev_ros.rollout.periodic import PeriodicThread, set_fifo_scheduling
 from rev_ros.rollout.stream_player import StreamPlayer
 
 START_TIMEOUT_S = 60.0
@@ -276,6 +276,11 @@ def _child(fd: int) -> int:
         print(f'[policy_node_stream] tick failed: {err!r}', file=sys.stderr, flush=True)
 
     thread = PeriodicThread(spec.period_s, tick, name='target_stream', on_error=on_error, priority=spec.priority)
+    # this thread applies the node's commands under the player's lock, which the tick waits for:
+    # on the normal scheduler a planner under SCHED_FIFO preempted it there and the tick slipped
+    # (a 54 ms gap by stamps with planner_priority:=20, rev bench referring); so it runs at the
+    # tick's priority too (its work is short: a command, then back to waiting on the socket)
+    set_fifo_scheduling(spec.priority)
     conn.send(('ready', thread.scheduling))
     try:
         while True:
