@@ -43,6 +43,8 @@ def add_arguments(parser) -> None:
                              'its own scheduling on a loaded machine; 0 = the normal scheduler')
     parser.add_argument('--policy-param', action='append', default=[], metavar='NAME:=VALUE',
                         help='extra policy_node parameter (repeatable), e.g. referring_dwell:=8')
+    parser.add_argument('--sim-param', action='append', default=[], metavar='NAME:=VALUE',
+                        help='extra sim_bridge_node parameter (repeatable), e.g. joint_state_hz:=100')
 
 
 def _points(task_name: str, seed: int, count: int) -> list:
@@ -269,7 +271,8 @@ def run(args) -> int:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     points = _points(args.task, args.seed, args.points)
-    ros_args = {'sim_bridge_node': ['-p', f'task:={args.task}', '-p', f'seed:={args.seed}'], 'ik_node': [],
+    ros_args = {'sim_bridge_node': ['-p', f'task:={args.task}', '-p', f'seed:={args.seed}',
+                                    *[a for p in args.sim_param for a in ('-p', p)]], 'ik_node': [],
                 'policy_node': ['-p', f'checkpoint:={checkpoint_path(args.task)}', '-p', 'auto_start:=false',
                                 *[a for p in args.policy_param for a in ('-p', p)]]}
     load = {'before': list(os.getloadavg())}
@@ -314,6 +317,7 @@ def run(args) -> int:
     summary = _summary(rows, load)
     summary['exit_codes'] = codes
     summary['policy_params'] = list(args.policy_param)
+    summary['sim_params'] = list(args.sim_param)
     summary['probe_scheduling'] = probe_scheduling
     out.write_text(json.dumps({'summary': summary, 'points': rows}, indent=2))
     print(json.dumps(summary, indent=2))
