@@ -44,9 +44,9 @@ class PolicyNodeConfig:
             re-plan for a new point is not queued behind the simulator and the other nodes on
             a loaded machine; below stream_priority and ik_node's command_priority, so it
             never delays a target or a joint command. Off by default: on the 2-core machine
-            20 made reactions faster (publish -> anchors p95 80-100 ms against 133-162 ms)
-            but the arm passed within 1 cm of fewer points (44-45 of 50 against 47-49), the
-            other nodes getting the CPU later. Refused: a warning and the normal scheduler;
+            20 made reactions faster (publish -> anchors p95 62-68 ms against 77-133 ms,
+            2026-12-22), but a subscriber on the normal scheduler then received the targets
+            with gaps up to 58.7 ms (41-45 ms without). Refused: a warning and the normal scheduler;
             0 = the normal scheduler. Read at start-up.
         lookahead: plan the next segment when this many targets remain queued (may exceed one
             segment: a deeper queue rides out slow planning steps on a loaded machine).
