@@ -144,12 +144,12 @@ def test_the_node_side_never_imports_torch():
 
 @pytest.mark.skipif(not hasattr(os, 'sched_getscheduler'), reason='Linux scheduling calls')
 def test_priority_puts_the_planning_thread_under_sched_fifo_once_loaded():
-    """The child plans on its main thread (one torch thread): that thread runs SCHED_FIFO at the
+    """The child plans on its main thread (one torch thread): with scope 'all' it runs SCHED_FIFO at the
     spec's priority where the kernel grants it (root, as CI here), and the normal scheduler
     with priority 0."""
     granted = _fifo_granted()
     for priority, policy in ((10, os.SCHED_FIFO if granted else os.SCHED_OTHER), (0, os.SCHED_OTHER)):
-        planner = PlannerProcess(PolicySpec(CKPT, warm_up=False, priority=priority))
+        planner = PlannerProcess(PolicySpec(CKPT, warm_up=False, priority=priority, priority_scope='all'))
         try:
             assert os.sched_getscheduler(planner.pid) == policy, priority
             if policy == os.SCHED_FIFO:
@@ -162,3 +162,25 @@ def _fifo_granted() -> bool:
     out = subprocess.run([sys.executable, '-c', 'import os; os.sched_setscheduler(0, os.SCHED_FIFO, '
                           'os.sched_param(1))'], capture_output=True)
     return out.returncode == 0
+
+
+@pytest.mark.skipif(not hasattr(os, 'sched_getscheduler'), reason='Linux scheduling calls')
+def test_reaction_scope_plans_on_the_normal_scheduler_but_for_new_points_until_their_anchors():
+    """priority_scope 'reaction': the loaded child waits on the normal scheduler; _Urgency puts
+    the planning thread under SCHED_FIFO for a plan with new points and back at its anchors."""
+    granted = _fifo_granted()
+    planner = PlannerProcess(PolicySpec(CKPT, warm_up=False, priority=10, priority_scope='reaction'))
+    try:
+        assert os.sched_getscheduler(planner.pid) == os.SCHED_OTHER
+    finally:
+        planner.stop()
+    code = ('import os\n'
+            'from rev_ros.rollout.planner_process import _Urgency\n'
+            'u = _Urgency(7)\n'
+            'u.begin(); during = os.sched_getscheduler(0)\n'
+            'u.end(); after = os.sched_getscheduler(0)\n'
+            'off = _Urgency(0); off.begin(); idle = os.sched_getscheduler(0)\n'
+            'print(during == os.SCHED_FIFO, after == os.SCHED_OTHER, idle == os.SCHED_OTHER)\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == [str(granted), 'True', 'True'], out.stdout

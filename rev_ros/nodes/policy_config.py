@@ -48,6 +48,9 @@ class PolicyNodeConfig:
             2026-12-22), but a subscriber on the normal scheduler then received the targets
             with gaps up to 58.7 ms (41-45 ms without). Refused: a warning and the normal scheduler;
             0 = the normal scheduler. Read at start-up.
+        planner_priority_scope: 'reaction' (planner_priority only for a plan with new points,
+            from its request until its anchors are out; every other plan, and that plan's local
+            head, on the normal scheduler) or 'all' (for every plan). Read at start-up.
         lookahead: plan the next segment when this many targets remain queued (may exceed one
             segment: a deeper queue rides out slow planning steps on a loaded machine).
         adaptive_lookahead: plan earlier when planning is slow: the next segment is planned
@@ -118,6 +121,7 @@ class PolicyNodeConfig:
     control_rate_hz: float = 30.0
     stream_priority: int = 50
     planner_priority: int = 0
+    planner_priority_scope: str = 'reaction'
     lookahead: int = 3
     adaptive_lookahead: bool = True
     camera_timeout_s: float = 0.5
@@ -178,6 +182,7 @@ RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1
           'camera_height': (0, 100000), 'max_path_points': (1, 1000)}
 INTERPOLATOR_NAMES = ('ldh', 'linear', 'cubic', 'min_snap')
 PLANNER_KINDS = ('process', 'thread')
+PRIORITY_SCOPES = ('all', 'reaction')
 
 
 def gripper_guard_of(cfg: 'PolicyNodeConfig'):
@@ -210,6 +215,8 @@ def check_config(cfg: 'PolicyNodeConfig') -> str:
         return f'planner must be one of {list(PLANNER_KINDS)}, got {cfg.planner!r}'
     if cfg.stream not in PLANNER_KINDS:
         return f'stream must be one of {list(PLANNER_KINDS)}, got {cfg.stream!r}'
+    if cfg.planner_priority_scope not in PRIORITY_SCOPES:
+        return f'planner_priority_scope must be one of {list(PRIORITY_SCOPES)}, got {cfg.planner_priority_scope!r}'
     if cfg.ddim_steps < 0 or cfg.tpp_every < 0:
         return 'ddim_steps and tpp_every must be >= 0'
     guard = list(cfg.gripper_guard)

@@ -188,7 +188,8 @@ class PolicyNode(Node):
         return PolicySpec(self.checkpoint, method=cfg.method, device=cfg.device, ddim_steps=cfg.ddim_steps or None,
                           tpp_every=cfg.tpp_every or None, interpolator=cfg.interpolator,
                           gripper_guard=gripper_guard_of(cfg), retarget_m=cfg.retarget_m,
-                          controller=self._controller_config(cfg), priority=cfg.planner_priority)
+                          controller=self._controller_config(cfg), priority=cfg.planner_priority,
+                          priority_scope=cfg.planner_priority_scope)
 
     @staticmethod
     def _controller_config(cfg):

@@ -333,9 +333,13 @@ def _serve(conn: Connection, abort: _AbortWatch) -> int:
     policy = controller.policy
     if hasattr(policy, 'abort'):
         policy.abort = abort
+    urgency = _Urgency(spec.priority if spec.priority_scope == 'reaction' else 0)
     if hasattr(policy, 'on_anchors'):
-        policy.on_anchors = lambda anchors, ks: conn.send(('anchors', abort.current, anchors, ks))
-    _plan_with_priority(spec.priority)
+        def on_anchors(anchors, ks):
+            conn.send(('anchors', abort.current, anchors, ks))
+            urgency.end()  # the reaction is out: the local head plans on the normal scheduler
+        policy.on_anchors = on_anchors
+    _plan_with_priority(spec.priority if spec.priority_scope != 'reaction' else 0)
     conn.send(('ready', info))
     while True:
         msg = conn.recv()
@@ -348,14 +352,37 @@ def _serve(conn: Connection, abort: _AbortWatch) -> int:
         abort.current = req_id
         start, error, result = time.perf_counter(), None, None
         try:
+            if req.kind == 'splice' or (req.kind == 'reset' and req.points):
+                urgency.begin()
             result = run_request(controller, req)
         except PlanAborted:
             result = PlanResult(req, [], None, 0.0, 'aborted')
         except Exception as err:  # noqa: BLE001 - reported by the node, never ends the child
             error = repr(err)
+        finally:
+            urgency.end()
         seconds = time.perf_counter() - start
         chunk, segment, outcome = ([], None, '') if result is None else (result.chunk, result.segment, result.outcome)
         conn.send(('result', req_id, chunk, _plain(segment), seconds, outcome, error, controller.done))
+
+
+class _Urgency:
+    """SCHED_FIFO `priority` for the planning thread from begin() to end() (0: never): a plan for
+    new points gets the CPU first until its anchors are out, and every other plan leaves the
+    normal-scheduler threads of the other nodes (their DDS receivers) alone."""
+
+    def __init__(self, priority: int):
+        self.priority, self.on = int(priority), False
+
+    def begin(self) -> None:
+        if self.priority and not self.on:
+            from rev_ros.rollout.periodic import set_fifo_scheduling
+            self.on = set_fifo_scheduling(self.priority).startswith('SCHED_FIFO')
+
+    def end(self) -> None:
+        if self.on:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+            self.on = False
 
 
 def _plan_with_priority(priority: int) -> None:

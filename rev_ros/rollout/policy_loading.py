@@ -26,6 +26,8 @@ class PolicySpec:
         warm_up: trace the networks before the first request.
         priority: SCHED_FIFO priority of the thread that plans, once loaded (PlannerProcess's
             child only; 0: the normal scheduler).
+        priority_scope: when that priority holds: 'all' (every request) or 'reaction' (a
+            request with new points, until its anchors are out; the normal scheduler else).
     """
 
     checkpoint: str
@@ -39,6 +41,7 @@ class PolicySpec:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     warm_up: bool = True
     priority: int = 0
+    priority_scope: str = 'reaction'
 
 
 @dataclass
