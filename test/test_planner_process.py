@@ -176,10 +176,10 @@ def test_reaction_scope_plans_on_the_normal_scheduler_but_for_new_points_until_t
         planner.stop()
     code = ('import os\n'
             'from rev_ros.rollout.planner_process import _Urgency\n'
-            'u = _Urgency(7)\n'
+            'u = _Urgency(7, "reaction")\n'
             'u.begin(); during = os.sched_getscheduler(0)\n'
             'u.end(); after = os.sched_getscheduler(0)\n'
-            'off = _Urgency(0); off.begin(); idle = os.sched_getscheduler(0)\n'
+            'off = _Urgency(0, "reaction"); off.begin(); idle = os.sched_getscheduler(0)\n'
             'print(during == os.SCHED_FIFO, after == os.SCHED_OTHER, idle == os.SCHED_OTHER)\n')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr

@@ -333,13 +333,12 @@ def _serve(conn: Connection, abort: _AbortWatch) -> int:
     policy = controller.policy
     if hasattr(policy, 'abort'):
         policy.abort = abort
-    urgency = _Urgency(spec.priority if spec.priority_scope == 'reaction' else 0)
+    urgency = _Urgency(spec.priority, spec.priority_scope)
     if hasattr(policy, 'on_anchors'):
         def on_anchors(anchors, ks):
             conn.send(('anchors', abort.current, anchors, ks))
             urgency.end()  # the reaction is out: the local head plans on the normal scheduler
         policy.on_anchors = on_anchors
-    _plan_with_priority(spec.priority if spec.priority_scope != 'reaction' else 0)
     conn.send(('ready', info))
     while True:
         msg = conn.recv()
@@ -367,12 +366,17 @@ def _serve(conn: Connection, abort: _AbortWatch) -> int:
 
 
 class _Urgency:
-    """SCHED_FIFO `priority` for the planning thread from begin() to end() (0: never): a plan for
-    new points gets the CPU first until its anchors are out, and every other plan leaves the
-    normal-scheduler threads of the other nodes (their DDS receivers) alone."""
+    """The planning thread's scheduling under SCHED_FIFO `priority` (0: the normal scheduler
+    throughout). Scope 'all': SCHED_FIFO from start-up on. Scope 'reaction': only from begin()
+    (a plan for new points) to end() (its anchors are out, or the plan is over), so that every
+    other plan leaves the normal-scheduler threads of the other nodes (their DDS receivers)
+    alone. A refused priority is said once, here, and never asked for again."""
 
-    def __init__(self, priority: int):
-        self.priority, self.on = int(priority), False
+    def __init__(self, priority: int, scope: str):
+        granted = _plan_with_priority(priority)
+        self.priority = int(priority) if granted and scope == 'reaction' else 0
+        self.on = bool(self.priority)
+        self.end()  # scope 'reaction': wait for requests on the normal scheduler
 
     def begin(self) -> None:
         if self.priority and not self.on:
@@ -385,12 +389,15 @@ class _Urgency:
             self.on = False
 
 
-def _plan_with_priority(priority: int) -> None:
-    """Put this (the planning) thread under SCHED_FIFO `priority` (0: leave it); say so when refused."""
+def _plan_with_priority(priority: int) -> bool:
+    """Put this (the planning) thread under SCHED_FIFO `priority` (0: leave it); say so when
+    refused. Returns True when it runs under SCHED_FIFO now."""
     from rev_ros.rollout.periodic import refused_scheduling, set_fifo_scheduling
-    refused = refused_scheduling(priority, set_fifo_scheduling(priority))
+    scheduling = set_fifo_scheduling(priority)
+    refused = refused_scheduling(priority, scheduling)
     if refused:
         print(f'[policy_node] planner process: {refused}', file=sys.stderr, flush=True)
+    return scheduling.startswith('SCHED_FIFO')
 
 
 def child_main(argv) -> int:
