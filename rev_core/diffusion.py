@@ -107,10 +107,18 @@ def inpaint(z, known, mask, schedule: NoiseSchedule, t, context: str, noise=None
     return torch.where(mask, known, z)
 
 
+def initial_noise(like: torch.Tensor, generator: torch.Generator | None = None,
+                  noise_scale: float = 1.0) -> torch.Tensor:
+    """z_T ~ N(0, noise_scale^2) of the shape, dtype and device of `like`: what `ddim_sample`
+    starts from when it is given no `initial`."""
+    return noise_scale * torch.randn(like.shape, generator=generator, dtype=like.dtype, device=like.device)
+
+
 @torch.no_grad()
 def ddim_sample(denoise_fn: DenoiseFn, schedule: NoiseSchedule, known: torch.Tensor,
                 mask: torch.Tensor, steps: int, generator: torch.Generator | None = None,
-                context: str | None = None, noise_scale: float = 1.0) -> torch.Tensor:
+                context: str | None = None, noise_scale: float = 1.0,
+                initial: torch.Tensor | None = None) -> torch.Tensor:
     """Deterministic DDIM (eta = 0) with inpainting of the known entries.
 
     Args:
@@ -123,13 +131,16 @@ def ddim_sample(denoise_fn: DenoiseFn, schedule: NoiseSchedule, known: torch.Ten
         context: 'clean' or 'noised' (default: the schedule's config).
         noise_scale: temperature of the initial noise z_T ~ N(0, noise_scale^2); 1 is the
             trained distribution, smaller values trade sample diversity for precision.
+        initial: (B, L, D) z_T to start from (then `generator` and `noise_scale` are unused),
+            e.g. from `initial_noise` drawn earlier, to sample items of one batch from the noise
+            they would have had one at a time.
 
     Returns:
         (B, L, D) sample with result[mask] == known[mask] exactly.
     """
     context = context or schedule.cfg.inpaint_context
     mask = mask.bool()
-    z = noise_scale * torch.randn(known.shape, generator=generator, dtype=known.dtype, device=known.device)
+    z = initial_noise(known, generator, noise_scale) if initial is None else initial
     ts = schedule.ddim_timesteps(steps)
     abar = schedule.alphas_cumprod.tolist()
     for n, t in enumerate(ts):

@@ -43,7 +43,7 @@ import torch
 
 from rev_core import actions as A
 from rev_core.checkpoint import load_model
-from rev_core.diffusion import ddim_sample
+from rev_core.diffusion import ddim_sample, initial_noise
 from rev_core.encoder import resize_images
 from rev_core.interpolation import INTERPOLATORS
 from rev_core.local_head import from_residual, to_residual
@@ -160,11 +160,15 @@ class RevPolicy:
             paper's unconstrained argmax.
         trace: run the encoder, TPP and both heads as TorchScript traces (`rev_core.traced`):
             the same numbers bit for bit, about half the step time on the development CPU.
+        batched_guard: sample the guard's unsteered plan and the plan through TPP's unguarded
+            slots in one GDH batch (see `_plan_through_new_slots`); False samples them one after
+            the other. Both plan the same (up to float rounding of a batch of two); the batch
+            makes the reaction to a new point faster.
     """
 
     def __init__(self, model, cfg, normalizer, device='cpu', ddim_steps=None, tpp_every=None,
                  interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1, retarget_m=POINT_RETARGET_M,
-                 noise_scale=1.0, gripper_guard=CHECKPOINT_GUARD, trace=True):
+                 noise_scale=1.0, gripper_guard=CHECKPOINT_GUARD, trace=True, batched_guard=True):
         if interpolator != INTERPOLATOR_LDH and interpolator not in INTERPOLATORS:
             raise ValueError(f'interpolator must be ldh or one of {sorted(INTERPOLATORS)}')
         if tpp_every is not None and tpp_every < 1:
@@ -178,6 +182,8 @@ class RevPolicy:
         self.n1, self.n2 = cfg.trajectory.n1, cfg.trajectory.n2
         self.generator = torch.Generator().manual_seed(seed)
         self.tpp_calls = 0
+        self.guard_resamples = 0  # batched_guard: new slots the guard moved (the plan sampled again)
+        self.batched_guard = bool(batched_guard)
         self.retarget_m = float(retarget_m)
         if not 0.0 <= float(noise_scale) <= 1.0:
             raise ValueError(f'noise_scale must be in 0..1, got {noise_scale}')
@@ -194,11 +200,12 @@ class RevPolicy:
     @classmethod
     def from_checkpoint(cls, ckpt_dir, device='cpu', ddim_steps=None, tpp_every=None,
                         interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1, noise_scale=1.0,
-                        gripper_guard=CHECKPOINT_GUARD, trace=True) -> 'RevPolicy':
+                        gripper_guard=CHECKPOINT_GUARD, trace=True, batched_guard=True) -> 'RevPolicy':
         """Load the EMA weights of a checkpoint directory (CheckpointError if unusable)."""
         model, cfg, normalizer = load_model(ckpt_dir, ema=True)
         return cls(model, cfg, normalizer, device, ddim_steps, tpp_every, interpolator, seed, num_threads,
-                   noise_scale=noise_scale, gripper_guard=gripper_guard, trace=trace)
+                   noise_scale=noise_scale, gripper_guard=gripper_guard, trace=trace,
+                   batched_guard=batched_guard)
 
     @property
     def trace(self) -> bool:
@@ -256,7 +263,8 @@ class RevPolicy:
             self.generator.set_state(noise)
         return time.perf_counter() - start
 
-    _STATE = ('_history', 'points', '_given', 'ks', '_restart', '_tpp_pending', '_steps', 'tpp_calls')
+    _STATE = ('_history', 'points', '_given', 'ks', '_restart', '_tpp_pending', '_steps', 'tpp_calls',
+              'guard_resamples')
 
     def _snapshot(self) -> dict:
         """The episode state (history, points, slots, flags), copied, for `_restore`."""
@@ -362,8 +370,9 @@ class RevPolicy:
             with torch.inference_mode():
                 feat = self._timed(timings, 'encode_ms', self._encode, obs)
                 if self._tpp_due():
-                    self._timed(timings, 'tpp_ms', self._predict_slots, feat)
-                anchors = self._timed(timings, 'gdh_ms', self._predict_anchors, feat)
+                    anchors = self._plan_through_new_slots(feat, timings)
+                else:
+                    anchors = self._timed(timings, 'gdh_ms', self._predict_anchors, feat)
                 if self.on_anchors is not None:
                     self.on_anchors(self._wire(anchors), list(self.ks))
                 fine = self._timed(timings, 'interp_ms', self._interpolate, anchors, feat)
@@ -432,36 +441,100 @@ class RevPolicy:
         """Indices of the points whose anchor is not in the history yet, in order."""
         return [j for j in range(len(self.points)) if not self.reached(j)]
 
-    def _predict_slots(self, feat) -> None:
-        """TPP for every pending point in order: i < k_1 < k_2 < ... <= N1 - 1 (None if no room)."""
+    def _plan_through_new_slots(self, feat, timings: dict) -> np.ndarray:
+        """TPP for every pending point in order (i < k_1 < k_2 < ... <= N1 - 1, None if no
+        room), then the global plan through them: (N1, 8) physical anchors. Sets timings'
+        tpp_ms (the TPP network and the slot choice) and gdh_ms (every GDH sample).
+
+        With `gripper_guard` the slots need an unsteered plan first. With `batched_guard` that
+        plan and the plan through TPP's unguarded slots are sampled in one batch of two: when
+        the guard moves no slot the second one is the plan (one GDH pass where the sequential
+        order needs two, the reaction to a new point about halves); when it moves one, the plan
+        is sampled again through the guarded slots from the noise drawn for it. Each sample
+        starts from the noise the sequential order gives it, so both orders plan the same.
+        """
+        t0 = time.perf_counter()
+        pending, logits = self._slot_logits(feat)
+        none_guarded = np.zeros(self.n1, dtype=bool)
+        noise, gdh_ms = None, 0.0
+        if self.gripper_guard is None or not pending:
+            ks = self._choose_slots(pending, logits, none_guarded)
+        elif not self.batched_guard:
+            t = time.perf_counter()
+            guarded = self._guarded_slots(feat)
+            gdh_ms = (time.perf_counter() - t) * 1e3
+            ks = self._choose_slots(pending, logits, guarded)
+        else:
+            unguarded = self._choose_slots(pending, logits, none_guarded)
+            self._assign_slots(pending, unguarded)
+            t = time.perf_counter()
+            unsteered = self._padded_history(), gdh_mask(self.i, self.n1)
+            noise = [self._initial_noise(), self._initial_noise()]  # the sequential order's draws
+            plans = self._sample_batch(feat, [unsteered, self._gdh_known()], noise)
+            gdh_ms = (time.perf_counter() - t) * 1e3
+            ks = self._choose_slots(pending, logits, self._guard(plans[0]))
+            if ks == unguarded:
+                timings['tpp_ms'] = (time.perf_counter() - t0) * 1e3 - gdh_ms
+                timings['gdh_ms'] = gdh_ms
+                self._slots_done()
+                return plans[1]
+            self.guard_resamples += 1
+        self._assign_slots(pending, ks)
+        self._slots_done()
+        timings['tpp_ms'] = (time.perf_counter() - t0) * 1e3 - gdh_ms
+        t = time.perf_counter()
+        anchors = self._sample_batch(feat, [self._gdh_known()], None if noise is None else noise[1:])[0]
+        timings['gdh_ms'] = gdh_ms + (time.perf_counter() - t) * 1e3
+        return anchors
+
+    def _slot_logits(self, feat) -> tuple[list[int], list[torch.Tensor]]:
+        """The pending points that get a slot (the last ones wait unassigned, k = None, when
+        there are more than free slots) and TPP's (N1,) slot logits of each."""
         hist = self._tensor(self.norm.normalize(self._padded_history()))[None]
         split = torch.tensor([self.i], device=self.device)
         pending = self._pending_points()
         for j in pending[self.n1 - 1 - self.i:]:
-            self.ks[j] = None  # more points than free slots: the last ones wait unassigned
+            self.ks[j] = None
         pending = pending[:self.n1 - 1 - self.i]
-        lowest = self.i + 1
-        guarded = self._guarded_slots(feat) if pending else np.zeros(self.n1, dtype=bool)
-        for n, j in enumerate(pending):
+        logits = [self._run('tpp', hist, split, self._tensor(self.norm.normalize_point(self.points[j]))[None],
+                            feat)[0] for j in pending]
+        return pending, logits
+
+    def _choose_slots(self, pending: list[int], logits: list[torch.Tensor], guarded: np.ndarray) -> list[int]:
+        """k_j = the best slot after k_{j-1} (and after i) that keeps room for the later points
+        and is not `guarded` (N1,) bool, unless every such slot is guarded."""
+        lowest, ks = self.i + 1, []
+        slots = torch.arange(self.n1, device=self.device)
+        blocked_by_guard = torch.as_tensor(guarded, device=self.device)
+        for n, scores in enumerate(logits):
             highest = self.n1 - 1 - (len(pending) - 1 - n)  # keep a slot for each later point
-            point = self._tensor(self.norm.normalize_point(self.points[j]))[None]
-            logits = self._run('tpp', hist, split, point, feat)[0].clone()  # (N1,)
-            slots = torch.arange(self.n1, device=logits.device)
             outside = (slots < lowest) | (slots > highest)
-            blocked = outside | torch.as_tensor(guarded, device=logits.device)
-            logits[blocked if not bool(blocked.all()) else outside] = float('-inf')
-            self.ks[j] = int(logits.argmax())
-            lowest = self.ks[j] + 1
+            blocked = outside | blocked_by_guard
+            scores = scores.clone()
+            scores[blocked if not bool(blocked.all()) else outside] = float('-inf')
+            ks.append(int(scores.argmax()))
+            lowest = ks[-1] + 1
+        return ks
+
+    def _assign_slots(self, pending: list[int], ks: list[int]) -> None:
+        for j, k in zip(pending, ks):
+            self.ks[j] = k
+
+    def _slots_done(self) -> None:
         self.tpp_calls += 1
         self._tpp_pending = False
 
     def _guarded_slots(self, feat) -> np.ndarray:
         """(N1,) bool: the slots `gripper_guard` keeps free, around the gripper changes of the
-        history followed by an unsteered global plan (one extra GDH sample per TPP call)."""
+        history followed by an unsteered global plan (one extra GDH sample)."""
         if self.gripper_guard is None:
             return np.zeros(self.n1, dtype=bool)
-        plan = self._sample_anchors(feat, self._padded_history(), gdh_mask(self.i, self.n1))
-        return guarded_slots(plan[:, A.GRIPPER], *self.gripper_guard)
+        return self._guard(self._sample_anchors(feat, self._padded_history(), gdh_mask(self.i, self.n1)))
+
+    def _guard(self, unsteered: np.ndarray) -> np.ndarray:
+        """(N1,) bool: the slots `gripper_guard` keeps free around the gripper changes of the
+        unsteered plan (N1, 8) (its history and what the GDH plans after it)."""
+        return guarded_slots(unsteered[:, A.GRIPPER], *self.gripper_guard)
 
     def _gdh_known(self) -> tuple[np.ndarray, np.ndarray]:
         known, mask = self._padded_history(), gdh_mask(self.i, self.n1)
@@ -477,13 +550,25 @@ class RevPolicy:
 
     def _sample_anchors(self, feat, known: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """(N1, 8) physical anchors from the GDH, `known` (N1, 8) inpainted where `mask` is set."""
-        m = self._tensor(mask)[None].bool()
+        return self._sample_batch(feat, [(known, mask)])[0]
+
+    def _initial_noise(self) -> torch.Tensor:
+        """(1, N1, 8) z_T of one GDH sample, drawn from the policy's generator."""
+        return initial_noise(torch.empty((1, self.n1, A.ACTION_DIM), device=self.device), self.generator,
+                             self.noise_scale)
+
+    def _sample_batch(self, feat, problems, noise=None) -> list[np.ndarray]:
+        """GDH samples of several (known (N1, 8), mask (N1, 8)) problems in one batch, each from
+        its (1, N1, 8) `noise` (drawn now, in order, when None): a list of (N1, 8) physical anchors."""
+        noise = [self._initial_noise() for _ in problems] if noise is None else noise
+        m = torch.stack([self._tensor(mask) for _, mask in problems]).bool()
+        known = torch.stack([self._tensor(self.norm.normalize(k)) for k, _ in problems])
+        feats = feat.expand(len(problems), *feat.shape[1:])
 
         def denoise(z, t):
-            return self._run('gdh', z, m, t, feat)
-        z = ddim_sample(denoise, self.model.schedule, self._tensor(self.norm.normalize(known))[None],
-                        m, self.ddim_steps, self.generator, noise_scale=self.noise_scale)
-        return self._to_physical(z[0], known, mask)
+            return self._run('gdh', z, m, t, feats)
+        z = ddim_sample(denoise, self.model.schedule, known, m, self.ddim_steps, initial=torch.cat(noise))
+        return [self._to_physical(z[b], k, mask) for b, (k, mask) in enumerate(problems)]
 
     def _interpolate(self, anchors: np.ndarray, feat) -> np.ndarray:
         i = self.i

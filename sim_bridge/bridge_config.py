@@ -13,6 +13,9 @@ class SimBridgeConfig:
         steps_per_tick: physics steps per timer tick (timer at physics_hz / steps_per_tick).
         max_catch_up_steps: most physics steps one tick may run to catch up with wall time.
         joint_state_hz: rate of /joint_states, joint_states_single and end_pose, Hz.
+        end_pose_hz: a lower rate of end_pose alone, Hz (every n-th joint state, n =
+            round(joint_state_hz / end_pose_hz)); 0 = joint_state_hz. Nothing in the stack reads
+            end_pose: it is for observers (`rev bench referring` samples the tcp at 50 Hz).
         camera_hz: rate of the colour / depth images and camera_info, Hz.
         status_hz: rate of /sim/task_status, Hz.
         camera_width: image width, px.
@@ -44,6 +47,7 @@ class SimBridgeConfig:
     steps_per_tick: int = 2
     max_catch_up_steps: int = 24
     joint_state_hz: float = 200.0
+    end_pose_hz: float = 0.0
     camera_hz: float = 30.0
     status_hz: float = 5.0
     camera_width: int = 128
@@ -69,6 +73,8 @@ class SimBridgeConfig:
         for name in ('physics_hz', 'joint_state_hz', 'camera_hz', 'status_hz'):
             if getattr(self, name) <= 0:
                 raise ValueError(f'{name} must be positive')
+        if self.end_pose_hz < 0:
+            raise ValueError('end_pose_hz must be >= 0 (0 = joint_state_hz)')
         if self.reset_capture_rad <= 0:
             raise ValueError('reset_capture_rad must be positive')
         if self.steps_per_tick < 1 or self.max_catch_up_steps < self.steps_per_tick:

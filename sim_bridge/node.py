@@ -50,7 +50,7 @@ DRIVER_NAMES = ('joint0', 'joint1', 'joint2', 'joint3', 'joint4', 'joint5', 'joi
 READ_ONLY = ('physics_hz', 'steps_per_tick', 'camera_width', 'camera_height', 'publish_clock', 'base_frame',
              'camera_frame') + tuple(f.name for f in dataclasses.fields(SimBridgeConfig)
                                      if f.name.endswith(('_topic', '_service')))
-RANGES = {'joint_state_hz': (1.0, 1000.0), 'camera_hz': (0.5, 120.0), 'status_hz': (0.1, 100.0),
+RANGES = {'joint_state_hz': (1.0, 1000.0), 'end_pose_hz': (0.0, 1000.0), 'camera_hz': (0.5, 120.0), 'status_hz': (0.1, 100.0),
           'warn_throttle_s': (0.0, 60.0), 'max_catch_up_steps': (1, 10000), 'reset_capture_rad': (1e-4, 3.2)}
 RATE_TIMERS = {'joint_state_hz': '_publish_state', 'camera_hz': '_publish_camera', 'status_hz': '_publish_status'}
 
@@ -74,6 +74,11 @@ class SimBridgeNode(Node):
         self._tf_every = max(1, int(round(self.cfg.joint_state_hz / 50.0)))  # TF at about 50 Hz
         self._state_count = 0
         self.get_logger().info(f'sim bridge ready: task {self.cfg.task}, seed {self.cfg.seed}')
+
+    def _end_pose_every(self) -> int:
+        """end_pose goes out with every n-th joint state (end_pose_hz; 0 = all of them)."""
+        c = self.cfg
+        return max(1, int(round(c.joint_state_hz / c.end_pose_hz))) if c.end_pose_hz > 0 else 1
 
     def _make_interfaces(self) -> None:
         c = self.cfg
@@ -189,7 +194,7 @@ class SimBridgeNode(Node):
         for pub, names, want in ((self.pub_joints, STATE_NAMES, wanted[0]), (self.pub_single, DRIVER_NAMES, wanted[1])):
             if want:
                 pub.publish(build_joint_state(names, positions, velocities, stamp))
-        if wanted[2]:
+        if wanted[2] and self._state_count % self._end_pose_every() == 0:
             pose = Pose()
             pose.position.x, pose.position.y, pose.position.z = (float(v) for v in st.tcp_pose7[:3])
             o = pose.orientation

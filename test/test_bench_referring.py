@@ -44,3 +44,36 @@ def test_approach_timing_says_when_the_anchor_was_commanded_and_when_the_arm_cam
     assert abs(out['lag_at_anchor_cm'] - 20.0) < 1e-6
     assert abs(out['tcp_speed_at_closest_mps'] - 0.5) < 1e-9
     assert _approach_timing([], tcp[:1], point, 0.0)['tcp_closest_s'] is None
+
+
+def test_the_reaction_is_split_at_policy_nodes_stamp_and_the_middlewares_receipt():
+    """The first anchors through the point (not the one before, which misses it) arrive 80 ms
+    after the publish: stamped by policy_node 50 ms after it, received by the middleware 60 ms
+    after it, so the probe's executor took the last 20 ms."""
+    import types
+
+    import numpy as np
+    from rev_ros.bench.referring import _measure_point
+    point = np.array([0.3, 0.0, 0.2])
+    probe = types.SimpleNamespace(
+        anchors=[(10.03, np.array([[0.1, 0.0, 0.2]])), (10.08, np.array([[0.0, 0.0, 0.1], point]))],
+        anchor_times=[(100.02, 100.025), (100.05, 100.06)],
+        targets=[(10.0 + 0.033 * n, point) for n in range(10)], target_stamps=[100.0 + 0.033 * n for n in range(10)],
+        target_received=[100.0 + 0.033 * n for n in range(10)], tcp=[(10.2, point)], ik=[], ik_codes=[])
+    out = _measure_point(probe, point, 10.0, 11.0, t_pub_wall=100.0)
+    assert abs(out['anchors_ms'] - 80.0) < 1e-6
+    assert abs(out['anchors_stamped_ms'] - 50.0) < 1e-6 and abs(out['anchors_received_ms'] - 60.0) < 1e-6
+    assert _measure_point(probe, point, 10.0, 11.0)['anchors_stamped_ms'] is None
+
+
+def test_the_closest_approach_is_taken_between_the_tcp_samples():
+    """A tcp sampled every 3 mm along x passes 2 mm above the point half-way between two
+    samples: 2 mm, not the 2.5 mm of the nearest sample."""
+    import numpy as np
+    from rev_ros.bench.referring import closest_on_path
+    point = np.array([0.3, 0.0, 0.2])
+    path = [point + [0.003 * n - 0.0285, 0.0, 0.002] for n in range(20)]  # samples at x = p - 1.5 mm, p + 1.5 mm
+    assert abs(closest_on_path(path, point) - 0.002) < 1e-9
+    assert abs(min(np.linalg.norm(np.array(path) - point, axis=1)) - 0.0025) < 1e-9
+    assert abs(closest_on_path(path[:1], point) - np.linalg.norm(path[0] - point)) < 1e-12
+    assert abs(closest_on_path(path[:2], point) - np.linalg.norm(path[1] - point)) < 1e-12  # beyond the end

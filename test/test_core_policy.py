@@ -129,23 +129,51 @@ def _tpp_peaked_at(pol, slot):
     pol.model.tpp = Peaked()
 
 
-def test_gripper_guard_moves_the_slot_off_a_grasp_and_falls_back_when_nothing_is_free(parts, monkeypatch):
+@pytest.mark.parametrize('batched', [True, False])
+def test_gripper_guard_moves_the_slot_off_a_grasp_and_falls_back_when_nothing_is_free(parts, monkeypatch, batched):
     import copy
     model, cfg, norm, demo = parts
     k_of = {}
     for guard, blocked in (((1, 1), [2, 3]), ((1, 1), list(range(N1))), (None, [2, 3])):
-        pol = RevPolicy(copy.deepcopy(model), cfg, norm, gripper_guard=guard)
+        pol = RevPolicy(copy.deepcopy(model), cfg, norm, gripper_guard=guard, batched_guard=batched)
         pol.reset(demo.tcp[0], demo.gripper[0])
         _tpp_peaked_at(pol, 3)
         mask = np.isin(np.arange(N1), blocked)
-        monkeypatch.setattr(pol, '_guarded_slots', lambda feat, mask=mask, guard=guard:
-                            mask if guard else np.zeros(N1, dtype=bool))
+        monkeypatch.setattr(pol, '_guard', lambda plan, mask=mask: mask)
         pol.set_referring_point([0.3, 0.0, 0.3])
         pol.step(_obs(pol, demo))
         k_of[(guard, len(blocked))] = pol.k
     assert k_of[((1, 1), 2)] == 4  # 3 and 2 are guarded: the best free slot
     assert k_of[((1, 1), N1)] == 3  # no free slot: the paper's argmax
     assert k_of[(None, 2)] == 3
+
+
+@pytest.mark.parametrize('guard_moves_the_slot', [False, True])
+def test_the_batched_guard_plans_what_the_sequential_order_plans(parts, monkeypatch, guard_moves_the_slot):
+    """One GDH batch (the guard's unsteered plan + the plan through the unguarded slot) gives
+    the slots, anchors and fine poses of sampling them one after the other, also when the guard
+    moves the slot (the plan is sampled again from its own noise), and the noise after the step
+    is the same too (the next steps plan the same)."""
+    import copy
+    model, cfg, norm, demo = parts
+    out = {}
+    for batched in (False, True):
+        pol = RevPolicy(copy.deepcopy(model), cfg, norm, gripper_guard=(1, 1), batched_guard=batched, seed=3)
+        pol.reset(demo.tcp[0], demo.gripper[0])
+        pol.step(_obs(pol, demo))
+        _tpp_peaked_at(pol, 3)
+        if guard_moves_the_slot:
+            monkeypatch.setattr(pol, '_guard', lambda plan: np.isin(np.arange(N1), [3]))
+        pol.set_referring_points([[0.3, 0.0, 0.3], [0.32, 0.05, 0.25]])
+        first = pol.step(_obs(pol, demo))
+        second = pol.step(_obs(pol, demo))
+        out[batched] = (list(pol.ks), first, second, pol.guard_resamples)
+    (ks_a, first_a, second_a, _), (ks_b, first_b, second_b, resamples) = out[False], out[True]
+    assert ks_a == ks_b == ([2, 4] if guard_moves_the_slot else [3, 4])  # i = 1; the TPP peaks at 3
+    assert resamples == int(guard_moves_the_slot)
+    for a, b in ((first_a, first_b), (second_a, second_b)):
+        np.testing.assert_allclose(a.anchors, b.anchors, atol=1e-5)
+        np.testing.assert_allclose(a.poses, b.poses, atol=1e-5)
 
 
 def test_gripper_guard_reads_the_unsteered_plan_and_off_means_none(parts):

@@ -184,3 +184,33 @@ def test_reaction_scope_plans_on_the_normal_scheduler_but_for_new_points_until_t
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == [str(granted), 'True', 'True'], out.stdout
+
+
+@pytest.mark.skipif(not hasattr(os, 'setpriority'), reason='Linux scheduling calls')
+def test_planner_nice_holds_for_a_reaction_on_the_thread_and_its_session_group():
+    """planner_nice -5, scope 'reaction': nice 0 while waiting, -5 on the planning thread (and on
+    its session's autogroup, where the kernel has them) from begin() to end(), then 0 again; an
+    unprivileged process is told once and stays at 0. In a child in its own session, so that the
+    test's own group is not touched."""
+    import json
+    code = ('import json, os, threading\n'
+            'from rev_ros.rollout.planner_process import _Urgency, _autogroup_enabled, AUTOGROUP\n'
+            'tid = threading.get_native_id()\n'
+            'def now():\n'
+            '    group = int(open(AUTOGROUP).read().split()[-1]) if _autogroup_enabled() else None\n'
+            '    return [os.getpriority(os.PRIO_PROCESS, tid), group]\n'
+            'u = _Urgency(0, "reaction", -5)\n'
+            'seen = [now()]\n'
+            'u.begin(); seen.append(now())\n'
+            'u.end(); seen.append(now())\n'
+            'print(json.dumps({"value": u.nice.value, "seen": seen}))\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60,
+                         start_new_session=True)
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout)
+    groups = [g for _, g in got['seen']]
+    if 'asked for nice -5' in out.stderr:  # no permission: said once, never asked for again
+        assert got['value'] == 0 and [n for n, _ in got['seen']] == [0, 0, 0]
+    else:
+        assert got['value'] == -5 and [n for n, _ in got['seen']] == [0, -5, 0], got
+        assert groups in ([None] * 3, [0, -5, 0]), groups

@@ -144,10 +144,13 @@ def test_bench_policy_times_a_fresh_points_model(tmp_path):
     out = tmp_path / 'policy.json'
     proc = subprocess.run([sys.executable, '-m', 'rev_ros.cli.main', 'bench', 'policy', '--config',
                            str(tmp_path / 'points.yaml'), '--steps', '3', '--train-steps', '0', '--no-eager',
-                           '--out', str(out)], capture_output=True, text=True, timeout=300)
+                           '--reaction-points', '2', '--out', str(out)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     figures = json.loads(out.read_text())
     assert figures['latency']['step']['n'] == 3 and figures['latency']['stages_median_ms']['encode_ms'] > 0
+    reaction = figures['reaction']  # the guard's two GDH samples batched and one after the other
+    assert reaction['batched']['n'] == reaction['sequential']['n'] == 2 and reaction['gripper_guard'] == [4, 3]
+    assert 0 < reaction['batched']['median_ms'] and 0 < reaction['sequential']['median_ms']
 
 
 def test_bench_policy_times_what_the_points_path_adds(tmp_path):
@@ -162,7 +165,7 @@ def test_bench_policy_times_what_the_points_path_adds(tmp_path):
         {'encoder': {'type': 'points', 'num_points': 64, 'point_widths': [16, 32], 'point_feature': 16}}))
     out = tmp_path / 'policy.json'
     proc = subprocess.run([sys.executable, '-m', 'rev_ros.cli.main', 'bench', 'policy', '--steps', '4',
-                           '--rounds', '2', '--train-steps', '0', '--no-eager', '--points-overrides',
+                           '--rounds', '2', '--train-steps', '0', '--no-eager', '--reaction-points', '0', '--points-overrides',
                            str(tmp_path / 'points.yaml'), '--out', str(out)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     o = json.loads(out.read_text())['points_overhead']

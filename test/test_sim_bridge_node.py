@@ -124,6 +124,39 @@ def test_bridge_reset_service(bridge):
     assert proc.poll() is None
 
 
+def test_end_pose_hz_thins_out_end_pose_alone_live(bridge):
+    """end_pose at joint_state_hz by default; `end_pose_hz:=25` (set live, as `ros2 param set`
+    does) sends it with every 4th joint state of the 100 Hz bridge, joint states unchanged."""
+    from geometry_msgs.msg import Pose
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    proc, node = bridge
+    joints, poses = [], []
+    node.create_subscription(JointState, '/joint_states', lambda m: joints.append(time.monotonic()), qos.STATE)
+    node.create_subscription(Pose, '/end_pose', lambda m: poses.append(time.monotonic()), qos.STATE)
+
+    def ratio():
+        assert spin_until(node, lambda: len(poses) > 2 and len(joints) > 2, 10.0)
+        t0 = time.monotonic() + 0.3  # past the change
+        spin_until(node, lambda: False, 2.3)
+        window = lambda ts: sum(1 for t in ts if t >= t0)  # noqa: E731
+        return window(joints) / max(window(poses), 1)
+    assert ratio() == pytest.approx(1.0, abs=0.1)
+    client = node.create_client(SetParameters, '/sim_bridge_node/set_parameters')
+    assert client.wait_for_service(timeout_sec=10.0)
+    request = SetParameters.Request(parameters=[Parameter(name='end_pose_hz', value=ParameterValue(
+        type=ParameterType.PARAMETER_DOUBLE, double_value=25.0))])
+    future = client.call_async(request)
+    assert spin_until(node, future.done, 10.0) and future.result().results[0].successful
+    try:
+        assert ratio() == pytest.approx(4.0, abs=0.4)
+    finally:
+        request.parameters[0].value.double_value = 0.0
+        future = client.call_async(request)
+        spin_until(node, future.done, 10.0)
+    assert proc.poll() is None
+
+
 def test_help_exits_without_ros():
     out = subprocess.run([sys.executable, '-m', 'sim_bridge.node', '--help'], capture_output=True, text=True,
                          timeout=60)

@@ -17,7 +17,7 @@ ik_node:
     reach_radius_m: 0.75                  # m from the shoulder; farther -> 'unreachable'
     resync_threshold_rad: 0.1             # holding and measured this far off (or still this far for 1 s) -> ramp there
     precise_timing: true                  # command cycle on its own deadline-driven thread
-    spin_margin_s: 0.0005                 # busy-wait before each deadline, s
+    spin_margin_s: 0.0                    # busy-wait before each deadline, s (0: sleep only)
     command_priority: 50                  # SCHED_FIFO priority 1-99 of the command loop thread (refused: a warning); 0 = normal scheduler; start-up only
     tracking_warn_m: 0.05                # status warns while the tcp is farther than this from the target, m
     liveliness_topic: rev/target_stream_alive  # std_msgs/Empty, never published: its publishers' DDS liveliness is watched

@@ -14,6 +14,7 @@ policy_node:
     stream_priority: 50        # SCHED_FIFO priority (1-99) of the thread that publishes the targets (refused: a warning); 0 = normal scheduling (start-up only)
     planner_priority: 0        # SCHED_FIFO priority (1-99) of the planner process's planning thread, below stream_priority (refused: a warning); 0 = normal scheduling (start-up only)
     planner_priority_scope: reaction  # reaction: planner_priority only for a plan with new points until its anchors are out; all: for every plan (start-up only)
+    planner_nice: 0            # CFS nice (-20..0) of the planning thread and its task group, same scope (refused: a warning); 0 = left alone (start-up only)
     lookahead: 3               # targets left (100 ms) when the next segment is planned
     adaptive_lookahead: true   # plan earlier when recent planning steps were slower than that
     camera_timeout_s: 0.5

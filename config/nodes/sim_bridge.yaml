@@ -9,6 +9,7 @@ sim_bridge_node:
     steps_per_tick: 2
     max_catch_up_steps: 24
     joint_state_hz: 200.0
+    end_pose_hz: 0.0             # end_pose alone at a lower rate (every n-th joint state); 0 = joint_state_hz
     camera_hz: 30.0
     status_hz: 5.0
     camera_width: 128

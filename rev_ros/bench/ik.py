@@ -34,6 +34,8 @@ def add_arguments(parser) -> None:
     parser.add_argument('--ros-seconds', type=float, default=10.0, help='length of the jitter run')
     parser.add_argument('--rate-hz', type=float, default=200.0, help='ik_node command rate')
     parser.add_argument('--seed', type=int, default=0, help='random seed')
+    parser.add_argument('--ik-param', action='append', default=[], metavar='NAME:=VALUE',
+                        help='extra ik_node parameter for --ros (repeatable), e.g. spin_margin_s:=0.0005')
 
 
 def _summary_ms(seconds) -> dict:
@@ -107,7 +109,7 @@ def bench_cycles(n: int, seed: int, rate_hz: float) -> dict:
     return {'ruckig_update': _summary_ms(gen_times), 'servo_cycle_incl_ik': _summary_ms(servo_times)}
 
 
-def bench_ros(seconds: float, rate_hz: float) -> dict:
+def bench_ros(seconds: float, rate_hz: float, extra_params=()) -> dict:
     """Jitter of ik_node's command stream measured by a subscriber in this process.
 
     Starts `python -m rev_ros.nodes.ik_node` on topics namespaced by this process id, feeds it one
@@ -127,6 +129,8 @@ def bench_ros(seconds: float, rate_hz: float) -> dict:
     cmd = [sys.executable, '-m', 'rev_ros.nodes.ik_node', '--ros-args']
     for key, value in params.items():
         cmd += ['-p', f'{key}:={value}']
+    for param in extra_params:
+        cmd += ['-p', param]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -178,7 +182,7 @@ def run(args) -> int:
                'ik_new_target': bench_ik(args.targets, args.seed)}
     figures.update(bench_cycles(args.cycles, args.seed, args.rate_hz))
     if args.ros:
-        figures['ros_jitter'] = bench_ros(args.ros_seconds, args.rate_hz)
+        figures['ros_jitter'] = bench_ros(args.ros_seconds, args.rate_hz, getattr(args, 'ik_param', ()))
     text = json.dumps(figures, indent=2)
     print(text)
     out = Path(args.out)

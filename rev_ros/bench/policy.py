@@ -9,6 +9,9 @@ depth), so a points checkpoint builds its cloud from a real depth image every st
 The policy runs its networks as TorchScript traces (`rev_core.traced`, the shipped default);
 `latency_eager` is the same checkpoint and steps with `trace=False`, measured in the same run.
 Targets: median < 25 ms, p99 < 50 ms. Use --threads 2 to compare two intra-op threads.
+`reaction`: step start -> the plan through a new point (`on_anchors`, what policy_node publishes
+on rev/anchors) with the gripper guard's unsteered plan batched with the plan (the default) and
+sampled before it, alternating on the same machine.
 
 `--points-overrides YAML` (e.g. config/models/pick_place_points.yaml) also times what the
 point-cloud path adds: a fresh model of the same config with that override merged (encoder.type
@@ -48,6 +51,9 @@ def add_arguments(parser) -> None:
     parser.add_argument('--points-overrides', default=None, metavar='YAML',
                         help='also time a fresh model with this config override merged (e.g. '
                              'config/models/pick_place_points.yaml) against the policy, alternating rounds')
+    parser.add_argument('--reaction-points', type=int, default=40,
+                        help='new points timed for the reaction (step start -> anchors), gripper guard '
+                             'batched and sequential (0 skips)')
     parser.add_argument('--rounds', type=int, default=10,
                         help='alternating rounds of --points-overrides (each times --steps / rounds steps)')
 
@@ -119,6 +125,45 @@ def bench_latency(policy, steps: int) -> dict:
             n += 1
     return {'step': _stats(wall), 'step_cpu': _stats(cpu), 'step_with_tpp': _stats(first),
             'stages_median_ms': {k: float(np.median(v)) for k, v in stages.items()}}
+
+
+def bench_reaction(policy, points: int) -> dict:
+    """The reaction to a new point in process: from the step's start to `on_anchors` (the
+    plan through the point, what policy_node publishes on rev/anchors), over `points` new points
+    after 0-5 plain steps, with the gripper guard's two GDH samples batched (the default) and
+    one after the other, alternating point by point on the same machine. Also how often the
+    guard moved a slot (the batched plan was sampled again)."""
+    from rev_core.policy import Observation
+    from rev_core.synthetic import make_demo
+    demo = make_demo(np.random.default_rng(0), image_size=128)
+    rgb, depth = sim_frame()
+    rng = np.random.default_rng(1)
+    times, seen = {True: [], False: []}, []
+    policy.on_anchors = lambda anchors, ks: seen.append(time.perf_counter())
+    resamples = policy.guard_resamples
+    try:
+        for n in range(points + 2):  # 2 warm-up points (the batch's traces)
+            point = rng.uniform([0.15, -0.2, 0.05], [0.4, 0.2, 0.35])
+            if n == 2:
+                resamples = policy.guard_resamples
+            for batched in (True, False):
+                policy.batched_guard = batched
+                policy.reset(demo.tcp[0], demo.gripper[0])
+                policy.set_referring_point(None)
+                for _ in range(n % 6):
+                    h = policy.history[-1]
+                    policy.step(Observation(rgb, h[:7], h[7], depth=depth))
+                policy.set_referring_point(point)
+                h = policy.history[-1]
+                t0 = time.perf_counter()
+                policy.step(Observation(rgb, h[:7], h[7], depth=depth))
+                if n >= 2:
+                    times[batched].append(1e3 * (seen[-1] - t0))
+    finally:
+        policy.on_anchors, policy.batched_guard = None, True
+    return {'batched': _stats(times[True]), 'sequential': _stats(times[False]),
+            'guard_resamples': policy.guard_resamples - resamples, 'points': points,
+            'gripper_guard': policy.gripper_guard}
 
 
 def bench_points_overhead(policy, overrides_path, steps: int, rounds: int) -> dict:
@@ -199,6 +244,8 @@ def run(args) -> int:
                'params_by_part': {name: int(sum(p.numel() for p in getattr(policy.model, name).parameters()))
                                   for name in ('encoder', 'gdh', 'ldh', 'tpp')}}
     figures['latency'] = bench_latency(policy, args.steps)
+    if args.reaction_points > 0:
+        figures['reaction'] = bench_reaction(policy, args.reaction_points)
     if not args.no_eager:
         policy.trace = False
         figures['latency_eager'] = bench_latency(policy, args.steps)

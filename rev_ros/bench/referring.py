@@ -5,14 +5,17 @@ Starts sim_bridge_node, ik_node and policy_node over DDS (as `rev demo` does) an
 the one before, so every one is a *new* point), `--per-episode` per episode (then /sim/reset +
 /rev/reset). For every point it measures, in this process (DDS delivery included):
 
-* publish -> the first rev/anchors containing the point (within 1 mm),
+* publish -> the first rev/anchors containing the point (within 1 mm), split at policy_node's
+  stamp of the message and at its reception in this process's middleware,
 * publish -> the first rev/target_pose of the new plan (the target after the splice target,
   whose pose is the new plan's anchor 0),
 * the longest gap between two rev/target_pose messages while the point is active, three ways:
   by their reception in this process's middleware (DDS `received_timestamp`: the stream as any
   subscriber gets it), by arrival in this process's Python callback (adds the probe's own
   executor delay) and by their header stamps (the publishing side: policy_node's stream process),
-* the executed closest approach (end_pose of the sim bridge) before the next point, which is
+* the executed closest approach (end_pose of the sim bridge, sampled at `--tcp-hz`, 50 Hz: the
+  distance is taken to the path between samples; the nodes under test get their joint states
+  at 200 Hz as always, only this observer reads end_pose) before the next point, which is
   published `--settle` s after the policy reports the point passed (its anchor target
   streamed); the commanded closest approach and the rev/ik_status words are kept per point,
 
@@ -45,6 +48,11 @@ def add_arguments(parser) -> None:
                         help='extra policy_node parameter (repeatable), e.g. referring_dwell:=8')
     parser.add_argument('--sim-param', action='append', default=[], metavar='NAME:=VALUE',
                         help='extra sim_bridge_node parameter (repeatable), e.g. joint_state_hz:=100')
+    parser.add_argument('--tcp-hz', type=float, default=50.0,
+                        help="rate at which the probe samples the executed tcp (sim_bridge_node's end_pose_hz; "
+                             'the closest approach is taken between samples); 0 = at the joint-state rate')
+    parser.add_argument('--ik-param', action='append', default=[], metavar='NAME:=VALUE',
+                        help='extra ik_node parameter (repeatable), e.g. spin_margin_s:=0.0')
 
 
 def _points(task_name: str, seed: int, count: int) -> list:
@@ -86,6 +94,7 @@ class _Probe:
         self._values = status_values
         n = self.node
         n.create_subscription(PoseStamped, topics.TARGET_POSE, self._on_target, qos.COMMANDS)
+        self.anchor_times = []  # (header stamp, middleware receipt), system clock s, per anchors message
         n.create_subscription(PathMsg, topics.ANCHORS, self._on_anchors, qos.LATCHED)
         n.create_subscription(Pose, topics.END_POSE, self._on_tcp, qos.STATE)
         n.create_subscription(DiagnosticStatus, topics.POLICY_STATUS, lambda m: self.policy.update(status_values(m)),
@@ -104,9 +113,12 @@ class _Probe:
         received = info.get('received_timestamp') if isinstance(info, dict) else None
         self.target_received.append(1e-9 * received if received else np.nan)
 
-    def _on_anchors(self, m):
+    def _on_anchors(self, m, info):
         self.anchors.append((time.monotonic(), np.array([[q.pose.position.x, q.pose.position.y, q.pose.position.z]
                                                           for q in m.poses])))
+        received = info.get('received_timestamp') if isinstance(info, dict) else None
+        self.anchor_times.append((m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec,
+                                  1e-9 * received if received else np.nan))
 
     def _on_tcp(self, m):
         self.tcp.append((time.monotonic(), np.array([m.position.x, m.position.y, m.position.z])))
@@ -162,10 +174,20 @@ def _call(executor, client):
     return call_trigger(client, executor, timeout_s=30.0)
 
 
-def _measure_point(probe, point, t_pub, t_end) -> dict:
-    anchors = [(t, a) for t, a in probe.anchors if t_pub <= t <= t_end
-               and np.min(np.linalg.norm(a - point, axis=1)) < 1e-3]
-    out = {'point': point.tolist(), 'anchors_ms': None, 'first_target_ms': None}
+def _measure_point(probe, point, t_pub, t_end, t_pub_wall=None) -> dict:
+    """Figures of one point published at `t_pub` (monotonic s; `t_pub_wall` the system clock
+    then): anchors_ms is split into anchors_stamped_ms (until policy_node stamped the message,
+    its clock) and anchors_received_ms (until this process's middleware had it); the rest is
+    this process's executor."""
+    hits = [n for n, (t, a) in enumerate(probe.anchors) if t_pub <= t <= t_end
+            and np.min(np.linalg.norm(a - point, axis=1)) < 1e-3]
+    anchors = [probe.anchors[n] for n in hits]
+    out = {'point': point.tolist(), 'anchors_ms': None, 'first_target_ms': None,
+           'anchors_stamped_ms': None, 'anchors_received_ms': None}
+    if hits and t_pub_wall is not None and hits[0] < len(probe.anchor_times):
+        stamped, received = probe.anchor_times[hits[0]]
+        out['anchors_stamped_ms'] = 1000 * (stamped - t_pub_wall)
+        out['anchors_received_ms'] = 1000 * (received - t_pub_wall) if np.isfinite(received) else None
     window = [n for n, (t, _) in enumerate(probe.targets) if t_pub - 0.5 <= t <= t_end]
     targets = [probe.targets[n] for n in window]
     stamps = np.array([probe.target_stamps[n] for n in window])
@@ -185,13 +207,25 @@ def _measure_point(probe, point, t_pub, t_end) -> dict:
     times = np.array([t for t, _ in targets])
     out['max_gap_ms'] = float(1000 * np.max(np.diff(times))) if len(times) > 1 else None
     tcp = np.array([p for t, p in probe.tcp if t_pub <= t <= t_end])
-    out['closest_cm'] = float(100 * np.min(np.linalg.norm(tcp - point, axis=1))) if len(tcp) else None
+    out['closest_cm'] = float(100 * closest_on_path(tcp, point)) if len(tcp) else None
     out['stale_stops'] = sum(1 for t in stale_stop_times(probe.ik_codes) if t_pub <= t <= t_end)
     cmd = np.array([p for _, p in targets])
     out['commanded_closest_cm'] = float(100 * np.min(np.linalg.norm(cmd - point, axis=1))) if len(cmd) else None
     out['ik_statuses'] = sorted({text for t, text, _ in probe.ik if t_pub <= t <= t_end})
     out.update(_approach_timing(targets, [(t, p) for t, p in probe.tcp if t_pub <= t <= t_end], point, t_pub))
     return out
+
+
+def closest_on_path(path, point) -> float:
+    """Distance (m) from `point` (3,) to the polyline through the samples `path` (T, 3): the
+    closest approach of a tcp sampled at a finite rate, taken between samples."""
+    path, point = np.asarray(path, dtype=float).reshape(-1, 3), np.asarray(point, dtype=float)
+    if len(path) == 1:
+        return float(np.linalg.norm(path[0] - point))
+    a, d = path[:-1], np.diff(path, axis=0)
+    length2 = np.einsum('ij,ij->i', d, d)
+    s = np.clip(np.einsum('ij,ij->i', point - a, d) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+    return float(np.min(np.linalg.norm(a + s[:, None] * d - point, axis=1)))
 
 
 def _approach_timing(targets, tcp, point, t_pub) -> dict:
@@ -240,6 +274,8 @@ def _summary(rows, load) -> dict:
     received = [r['max_received_gap_ms'] for r in rows if r.get('max_received_gap_ms') is not None]
     return {
         'points': len(rows),
+        'anchors_stamped_ms': {'median': pct('anchors_stamped_ms', 50), 'p95': pct('anchors_stamped_ms', 95)},
+        'anchors_received_ms': {'median': pct('anchors_received_ms', 50), 'p95': pct('anchors_received_ms', 95)},
         'anchors_ms': {'median': pct('anchors_ms', 50), 'p95': pct('anchors_ms', 95), 'max': pct('anchors_ms', 100),
                        'missing': sum(r['anchors_ms'] is None for r in rows)},
         'first_target_ms': {'median': pct('first_target_ms', 50), 'p95': pct('first_target_ms', 95),
@@ -271,8 +307,12 @@ def run(args) -> int:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     points = _points(args.task, args.seed, args.points)
+    sim_params = list(args.sim_param)
+    if args.tcp_hz > 0 and not any(p.startswith('end_pose_hz:=') for p in sim_params):
+        sim_params.insert(0, f'end_pose_hz:={args.tcp_hz}')
     ros_args = {'sim_bridge_node': ['-p', f'task:={args.task}', '-p', f'seed:={args.seed}',
-                                    *[a for p in args.sim_param for a in ('-p', p)]], 'ik_node': [],
+                                    *[a for p in sim_params for a in ('-p', p)]],
+                'ik_node': [a for p in args.ik_param for a in ('-p', p)],
                 'policy_node': ['-p', f'checkpoint:={checkpoint_path(args.task)}', '-p', 'auto_start:=false',
                                 *[a for p in args.policy_param for a in ('-p', p)]]}
     load = {'before': list(os.getloadavg())}
@@ -298,12 +338,12 @@ def run(args) -> int:
                         _spin(executor, 0.5)
                     _call(executor, probe.policy_reset)
                     _spin(executor, 1.0)
-                t_pub, dry_before = time.monotonic(), _dry_ticks(probe)
+                t_pub, t_pub_wall, dry_before = time.monotonic(), time.time(), _dry_ticks(probe)
                 probe.point_pub.publish(make_point_stamped(point))
                 _spin(executor, 0.3)
                 _spin(executor, until=lambda: _passed(probe), timeout=args.point_timeout)
                 _spin(executor, args.settle)
-                rows.append(_measure_point(probe, point, t_pub, time.monotonic()))
+                rows.append(_measure_point(probe, point, t_pub, time.monotonic(), t_pub_wall))
                 rows[-1]['dry_ticks'] = _dry_ticks(probe) - dry_before
                 r = rows[-1]
                 print(f'[bench referring] {n + 1}/{len(points)}: anchors {r["anchors_ms"]} ms, first target '
@@ -317,7 +357,9 @@ def run(args) -> int:
     summary = _summary(rows, load)
     summary['exit_codes'] = codes
     summary['policy_params'] = list(args.policy_param)
-    summary['sim_params'] = list(args.sim_param)
+    summary['sim_params'] = sim_params
+    summary['tcp_hz'] = args.tcp_hz
+    summary['ik_params'] = list(args.ik_param)
     summary['probe_scheduling'] = probe_scheduling
     out.write_text(json.dumps({'summary': summary, 'points': rows}, indent=2))
     print(json.dumps(summary, indent=2))

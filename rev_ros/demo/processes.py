@@ -49,7 +49,12 @@ class NodeProcesses:
                 raise RuntimeError(f'{name} exited with code {proc.returncode}; log tail:\n{tail}')
 
     def stop(self, timeout_s: float = 5.0) -> dict:
-        """Stop every node: SIGINT, wait, SIGTERM, wait, SIGKILL. Returns {name: exit code}."""
+        """Stop every node: SIGINT, wait, SIGTERM, wait, SIGKILL. Returns {name: exit code}.
+
+        The wait after SIGINT outlasts the nodes' own stop deadline (rev_msgs_py.stop_watch), so
+        that a node whose clean-up hangs prints every thread's stack into its log and exits 1
+        before it is killed; a clean stop takes well under a second, so nothing waits longer."""
+        from rev_msgs_py.stop_watch import STOP_DEADLINE_S
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             alive = [p for p, _ in self.procs.values() if p.poll() is None]
             if not alive:
@@ -59,7 +64,8 @@ class NodeProcesses:
                     os.killpg(p.pid, sig)
                 except ProcessLookupError:
                     pass
-            deadline = time.monotonic() + timeout_s
+            wait_s = max(timeout_s, STOP_DEADLINE_S + 2.0) if sig == signal.SIGINT else timeout_s
+            deadline = time.monotonic() + wait_s
             while time.monotonic() < deadline and any(p.poll() is None for p in alive):
                 time.sleep(0.05)
         codes = {}

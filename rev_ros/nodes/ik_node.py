@@ -68,7 +68,11 @@ class IkNodeConfig:
         precise_timing: run the command cycle on its own thread against absolute deadlines
             (sleep, then a short spin for the last `spin_margin_s`) instead of an rclpy timer,
             whose period jitter in Python is several ms.
-        spin_margin_s: busy-wait margin before each deadline, s.
+        spin_margin_s: busy-wait margin before each deadline, s. 0 (the default) only sleeps:
+            under SCHED_FIFO the wake-up is late by about 0.04 ms (0.13 ms p99) here, and the
+            p99 deviation of the stamps was 0.35 ms against 0.21 ms with 0.5 ms of spinning, which
+            took about 9% of a core at FIFO priority (and this node's interpreter lock) from
+            everything else on a 2-core machine (`rev bench ik --ros`, 2026-12-22).
         command_priority: SCHED_FIFO priority (1-99) of the command loop's thread (with
             precise_timing), 50 as ros2_control's controller manager runs its update loop; 0 =
             the normal scheduler. On a loaded machine a normal thread falls behind (122-174
@@ -102,7 +106,7 @@ class IkNodeConfig:
     reach_radius_m: float = ServoConfig.reach_radius_m
     resync_threshold_rad: float = 0.1
     precise_timing: bool = True
-    spin_margin_s: float = 0.0005
+    spin_margin_s: float = 0.0
     command_priority: int = 50
     tracking_warn_m: float = 0.05
     liveliness_topic: str = topics.TARGET_STREAM_ALIVE

@@ -51,6 +51,13 @@ class PolicyNodeConfig:
         planner_priority_scope: 'reaction' (planner_priority only for a plan with new points,
             from its request until its anchors are out; every other plan, and that plan's local
             head, on the normal scheduler) or 'all' (for every plan). Read at start-up.
+        planner_nice: CFS nice (-20..0) of the planner process's planning thread in the same
+            scope as planner_priority (with 'reaction': for a plan with new points until its
+            anchors are out), and of the planner process's task group where the kernel groups
+            tasks by session (autogroup: there a thread's nice counts only inside its group,
+            which is why renicing the thread alone changed nothing). A larger CPU share while
+            it holds, taking the CPU from no one outright. Refused (no root or RLIMIT_NICE): a
+            warning and nice 0; 0 = left alone. Read at start-up.
         lookahead: plan the next segment when this many targets remain queued (may exceed one
             segment: a deeper queue rides out slow planning steps on a loaded machine).
         adaptive_lookahead: plan earlier when planning is slow: the next segment is planned
@@ -122,6 +129,7 @@ class PolicyNodeConfig:
     stream_priority: int = 50
     planner_priority: int = 0
     planner_priority_scope: str = 'reaction'
+    planner_nice: int = 0
     lookahead: int = 3
     adaptive_lookahead: bool = True
     camera_timeout_s: float = 0.5
@@ -174,7 +182,7 @@ LIVE = ('ddim_steps', 'tpp_every', 'adaptive_lookahead', 'gripper_guard', 'inter
         'time_scale_referring', 'referring_max_speed_mps', 'referring_dwell', 'referring_max_stretch', 'reach_tolerance_m', 'reach_max_hold_s', 'lead_moving_points',
         'point_lead_s', 'follow_moving_points', 'follow_max_offset_m', 'frame_aliases',
         'extra_frames', 'extra_frame_poses', 'workspace_min', 'workspace_max', 'max_reach_m')
-RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1.0, 1000.0), 'stream_priority': (0, 99), 'planner_priority': (0, 99),
+RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1.0, 1000.0), 'stream_priority': (0, 99), 'planner_priority': (0, 99), 'planner_nice': (-20, 0),
           'lookahead': (0, 100), 'camera_timeout_s': (0.01, 60.0), 'step_budget_ms': (1.0, 10000.0),
           'joint_state_timeout_s': (0.01, 60.0), 'arm_jump_m': (0.001, 10.0), 'retarget_m': (0.0, 1.0),
           'min_replan_interval_s': (0.0, 10.0), 'referring_max_speed_mps': (0.01, 2.0),

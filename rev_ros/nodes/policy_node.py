@@ -189,7 +189,7 @@ class PolicyNode(Node):
                           tpp_every=cfg.tpp_every or None, interpolator=cfg.interpolator,
                           gripper_guard=gripper_guard_of(cfg), retarget_m=cfg.retarget_m,
                           controller=self._controller_config(cfg), priority=cfg.planner_priority,
-                          priority_scope=cfg.planner_priority_scope)
+                          priority_scope=cfg.planner_priority_scope, nice=cfg.planner_nice)
 
     @staticmethod
     def _controller_config(cfg):
@@ -688,9 +688,11 @@ class PolicyNode(Node):
                 self.last_replan_ms = 1000.0 * (time.monotonic() - arrived)
                 stages = ', '.join(f'{k[:-3]} {v:.0f}' for k, v in (getattr(result.segment, 'timings', None) or {}).items()
                                    if k != 'total_ms')
+                out_at = getattr(self, '_early_anchors_at', None)
+                anchors_out = f'anchors out {1000 * (out_at - arrived):.0f} ms, ' if out_at and out_at > arrived else ''
                 self.get_logger().info(
                     f're-plan for new points: waited {1000 * (submitted - arrived):.0f} ms for the planner, '
-                    f'planned in {1000 * result.seconds:.0f} ms ({stages} ms), collected '
+                    f'planned in {1000 * result.seconds:.0f} ms ({stages} ms), {anchors_out}collected '
                     f'{1000 * (time.monotonic() - arrived):.0f} ms after the points arrived')
         if result.segment is not None:
             self.last_step_ms = 1000.0 * result.seconds
@@ -756,6 +758,7 @@ class PolicyNode(Node):
             stamp = self.get_clock().now().to_msg()
             self.anchors_pub.publish(viz.make_path(np.asarray(anchors)[:, :7], self.cfg.base_frame, stamp))
             self._early_anchors = np.asarray(anchors)[:, :7].copy()
+            self._early_anchors_at = time.monotonic()
         except Exception:  # noqa: BLE001 - e.g. the node is shutting down
             self._early_anchors = None
 

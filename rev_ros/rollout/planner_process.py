@@ -333,7 +333,7 @@ def _serve(conn: Connection, abort: _AbortWatch) -> int:
     policy = controller.policy
     if hasattr(policy, 'abort'):
         policy.abort = abort
-    urgency = _Urgency(spec.priority, spec.priority_scope)
+    urgency = _Urgency(spec.priority, spec.priority_scope, getattr(spec, 'nice', 0))
     if hasattr(policy, 'on_anchors'):
         def on_anchors(anchors, ks):
             conn.send(('anchors', abort.current, anchors, ks))
@@ -366,19 +366,24 @@ def _serve(conn: Connection, abort: _AbortWatch) -> int:
 
 
 class _Urgency:
-    """The planning thread's scheduling under SCHED_FIFO `priority` (0: the normal scheduler
-    throughout). Scope 'all': SCHED_FIFO from start-up on. Scope 'reaction': only from begin()
-    (a plan for new points) to end() (its anchors are out, or the plan is over), so that every
-    other plan leaves the normal-scheduler threads of the other nodes (their DDS receivers)
-    alone. A refused priority is said once, here, and never asked for again."""
+    """The planning thread's scheduling: SCHED_FIFO `priority` and/or CFS `nice` (0 and 0: the
+    normal scheduler at nice 0 throughout). Scope 'all': from start-up on. Scope 'reaction':
+    only from begin() (a plan for new points) to end() (its anchors are out, or the plan is
+    over), so that every other plan leaves the other nodes' normal-scheduler threads (their DDS
+    receivers) alone. A refused priority or nice is said once, here, and never asked for again."""
 
-    def __init__(self, priority: int, scope: str):
+    def __init__(self, priority: int, scope: str, nice: int = 0):
         granted = _plan_with_priority(priority)
         self.priority = int(priority) if granted and scope == 'reaction' else 0
+        self.nice = _CfsNice(nice)
+        if self.nice.value and scope == 'all':
+            self.nice.apply()
+            self.nice.value = 0  # kept for good: end() leaves it
         self.on = bool(self.priority)
         self.end()  # scope 'reaction': wait for requests on the normal scheduler
 
     def begin(self) -> None:
+        self.nice.apply()
         if self.priority and not self.on:
             from rev_ros.rollout.periodic import set_fifo_scheduling
             self.on = set_fifo_scheduling(self.priority).startswith('SCHED_FIFO')
@@ -387,6 +392,73 @@ class _Urgency:
         if self.on:
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
             self.on = False
+        self.nice.restore()
+
+
+AUTOGROUP = '/proc/self/autogroup'
+
+
+class _CfsNice:
+    """A nice value (-20..0) for the planning thread on the normal (CFS) scheduler: a larger
+    share of the CPU while it is set, without taking the CPU from anyone outright as SCHED_FIFO
+    does. The thread's own nice, and, where the kernel groups tasks by session (autogroup: each
+    node started in its own session, as `rev demo` does, competes as one group, and a thread's
+    nice counts only inside its group), the planner process's group's nice too. apply() sets it,
+    restore() goes back to 0; lowering a nice needs root or an RLIMIT_NICE, so it is tried once
+    at start-up and a refusal is said there (then `value` is 0 and nothing is asked again)."""
+
+    def __init__(self, value: int):
+        self.value, self.applied, self.group_boosted = int(value), False, False
+        self.tid = threading.get_native_id()
+        self.autogroup = self.value < 0 and _autogroup_enabled()
+        if self.value:
+            try:
+                self.apply(strict=True)
+            except OSError as err:
+                print(f'[policy_node] planner process: asked for nice {self.value}, running at nice 0 '
+                      f'({err.strerror or err})', file=sys.stderr, flush=True)
+                self.value = 0
+            self.restore()
+
+    def apply(self, strict: bool = False) -> None:
+        """Set the nice (a refusal raises OSError with `strict`, else leaves it as it is)."""
+        if not self.value or self.applied:
+            return
+        try:
+            os.setpriority(os.PRIO_PROCESS, self.tid, self.value)
+            self.applied = True
+            if self.autogroup:
+                _write_autogroup_nice(self.value)
+                self.group_boosted = True
+        except OSError:
+            if strict:
+                raise
+
+    def restore(self) -> None:
+        """Back to nice 0 (raising a nice is always allowed; the group's write may be refused
+        for a moment, at most 10 a second without CAP_SYS_ADMIN: then the next call retries)."""
+        if self.applied:
+            os.setpriority(os.PRIO_PROCESS, self.tid, 0)
+            self.applied = False
+        if self.group_boosted:
+            try:
+                _write_autogroup_nice(0)
+                self.group_boosted = False
+            except OSError:
+                pass
+
+
+def _autogroup_enabled() -> bool:
+    try:
+        with open('/proc/sys/kernel/sched_autogroup_enabled') as f:
+            return f.read().strip() == '1' and os.path.exists(AUTOGROUP)
+    except OSError:
+        return False
+
+
+def _write_autogroup_nice(value: int) -> None:
+    with open(AUTOGROUP, 'w') as f:
+        f.write(str(int(value)))
 
 
 def _plan_with_priority(priority: int) -> bool:

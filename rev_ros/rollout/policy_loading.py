@@ -26,8 +26,11 @@ class PolicySpec:
         warm_up: trace the networks before the first request.
         priority: SCHED_FIFO priority of the thread that plans, once loaded (PlannerProcess's
             child only; 0: the normal scheduler).
-        priority_scope: when that priority holds: 'all' (every request) or 'reaction' (a
-            request with new points, until its anchors are out; the normal scheduler else).
+        priority_scope: when that priority (and `nice`) holds: 'all' (every request) or
+            'reaction' (a request with new points, until its anchors are out; the normal
+            scheduler at nice 0 else).
+        nice: CFS nice (-20..0) of the thread that plans, in the same scope (PlannerProcess's
+            child only; 0: left alone).
     """
 
     checkpoint: str
@@ -42,6 +45,7 @@ class PolicySpec:
     warm_up: bool = True
     priority: int = 0
     priority_scope: str = 'reaction'
+    nice: int = 0
 
 
 @dataclass
