@@ -449,7 +449,8 @@ class RevPolicy:
         With `gripper_guard` the slots need an unsteered plan first. With `batched_guard` that
         plan and the plan through TPP's unguarded slots are sampled in one batch of two: when
         the guard moves no slot the second one is the plan (one GDH pass where the sequential
-        order needs two, the reaction to a new point about halves); when it moves one, the plan
+        order needs two: the reaction to a new point took 11.6 against 15.9 ms at the median,
+        `rev bench policy`, 2026-12-22); when it moves one, the plan
         is sampled again through the guarded slots from the noise drawn for it. Each sample
         starts from the noise the sequential order gives it, so both orders plan the same.
         """
