@@ -77,3 +77,14 @@ def test_the_closest_approach_is_taken_between_the_tcp_samples():
     assert abs(min(np.linalg.norm(np.array(path) - point, axis=1)) - 0.0025) < 1e-9
     assert abs(closest_on_path(path[:1], point) - np.linalg.norm(path[0] - point)) < 1e-12
     assert abs(closest_on_path(path[:2], point) - np.linalg.norm(path[1] - point)) < 1e-12  # beyond the end
+
+
+def test_ik_nodes_stale_reports_are_collected_from_its_log(tmp_path):
+    from rev_ros.bench.referring import stale_reports
+    log = tmp_path / 'ik_node.log'
+    log.write_text('[INFO] [1.0] [ik_node]: servoing\n'
+                   '[INFO] [2.0] [ik_node]: targets again after a stale stop: none arrived for 0.31 s; '
+                   'the first one back was stamped 290 ms before it arrived\n')
+    assert stale_reports(log) == ['targets again after a stale stop: none arrived for 0.31 s; '
+                                  'the first one back was stamped 290 ms before it arrived']
+    assert stale_reports(tmp_path / 'missing.log') == []

@@ -5,6 +5,8 @@ The test publishes /joint_states from the commands it receives on joint_ctrl_sin
 Topics are namespaced per test run so parallel runs do not mix.
 """
 import os
+import re
+import signal
 import subprocess
 import sys
 import time
@@ -177,6 +179,20 @@ def test_square_tracking_and_stale_stop(system):
     assert np.ptp(q_after, axis=0).max() < 1e-6, 'arm still moving 1 s after the stream stopped'
     codes = [s for t, s in robot_side.statuses if t > stop_time]
     assert 'stale_target_stopping' in codes and codes[-1] == 'holding'
+
+    # the first target after the stale stop, stamped 0.5 s before it is sent (as one that waited
+    # in a stalled receiver would be): the log says how long none came and how old it was
+    late = pose_to_pose_stamped(square_point(0.0), quat)
+    sent = robot_side.node.get_clock().now().nanoseconds * 1e-9
+    late.header.stamp.sec, late.header.stamp.nanosec = int(sent - 0.5), int(((sent - 0.5) % 1.0) * 1e9)
+    robot_side.targets.publish(late)
+    robot_side.spin_for(0.5)
+    proc.send_signal(signal.SIGINT)
+    log = proc.communicate(timeout=30)[0].decode(errors='replace')
+    said = re.search(r'targets again after a stale stop: none arrived for ([0-9.]+) s; '
+                     r'the first one back was stamped (\d+) ms before it arrived', log)
+    assert said, log[-2000:]
+    assert float(said.group(1)) > 1.9 and 480 <= int(said.group(2)) <= 700, said.group(0)  # 2 s without targets
 
 
 def test_bad_targets_are_rejected_without_crashing(system):

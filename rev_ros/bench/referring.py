@@ -147,6 +147,16 @@ def stale_stop_times(codes) -> list:
     return times
 
 
+def stale_reports(ik_log) -> list:
+    """ik_node's words on each stale stop once targets came again (how long none arrived, how
+    old the first one back was: a stalled receiver or a paused stream), from its log."""
+    try:
+        lines = Path(ik_log).read_text(errors='replace').splitlines()
+    except OSError:
+        return []
+    return [line.split(': ', 1)[-1] for line in lines if 'targets again after a stale stop' in line]
+
+
 def _probe_threads_fifo(priority: int) -> str:
     """Put every thread of this process under SCHED_FIFO `priority` (the nodes, started
     before, keep their own scheduling); returns the scheduling in words."""
@@ -359,6 +369,7 @@ def run(args) -> int:
     summary['policy_params'] = list(args.policy_param)
     summary['sim_params'] = sim_params
     summary['tcp_hz'] = args.tcp_hz
+    summary['ik_stale_reports'] = stale_reports(out.parent / 'referring_logs' / 'ik_node.log')
     summary['ik_params'] = list(args.ik_param)
     summary['probe_scheduling'] = probe_scheduling
     out.write_text(json.dumps({'summary': summary, 'points': rows}, indent=2))

@@ -28,8 +28,8 @@ from rev_ros.arm.motion import MOTION_LIMITS_FILE
 from rev_msgs_py.params import declare_from_dataclass, watch_parameters
 from rev_ros.nodes.params import run_node
 from rev_ros.rollout.periodic import check_priority, refused_scheduling, set_fifo_scheduling
-from rev_ros.arm.servo import (REJECTED, STATUS_HOLDING, STATUS_OK, ArmServo, ServoConfig,
-                           clamp_gripper)
+from rev_ros.arm.servo import (REJECTED, STATUS_HOLDING, STATUS_OK, STATUS_STALE_STOPPING, ArmServo,
+                           ServoConfig, clamp_gripper)
 
 NODE_NAME = 'ik_node'
 COMMAND_NAMES = list(robot.ARM_JOINTS) + [robot.GRIPPER_JOINT]
@@ -132,6 +132,8 @@ class IkNode(Node):
         watch_parameters(self, lambda: self.cfg, self._apply_config, _check_config)
         self.gripper = GripperRamp(1.0 / self.cfg.rate_hz)  # starts at the first measured opening
         self._source_was_lost = False
+        self._last_target_rx = None  # node clock s when the last target arrived
+        self._braked_stale = False   # a stale stop since then (said when targets come again)
         self.streamer_gone = False  # liveliness lost and not back: targets are its remains, ignored
         self.q_measured = None
         self.target_position = None  # (3,) last accepted target, m
@@ -262,14 +264,29 @@ class IkNode(Node):
         if self.streamer_gone:
             self.counts['ignored'] += 1
             return
+        now = self._now()
+        self._say_targets_again(msg, now)
         p, o = msg.pose.position, msg.pose.orientation
-        verdict = self.servo.set_target((p.x, p.y, p.z), (o.x, o.y, o.z, o.w), self._now(),
+        verdict = self.servo.set_target((p.x, p.y, p.z), (o.x, o.y, o.z, o.w), now,
                                         msg.header.frame_id)
         self.counts['accepted' if verdict.accepted else 'rejected'] += 1
         if verdict.accepted:
             self.target_position = np.array([p.x, p.y, p.z])
         if not verdict.accepted:
             self._warn(f'target rejected ({verdict.status}): {verdict.message}')
+
+    def _say_targets_again(self, msg: PoseStamped, now: float) -> None:
+        """After a stale stop, say how long targets were missing and how old the first one back
+        was when it arrived: old (more than the gap) means they waited on this side (this node's
+        executor or its host), fresh means the stream itself paused."""
+        last, self._last_target_rx = self._last_target_rx, now
+        if not self._braked_stale or last is None:
+            return
+        self._braked_stale = False
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        age = f'{1000 * (now - stamp):.0f} ms' if stamp > 0 else 'unknown (no stamp)'
+        self.get_logger().info(f'targets again after a stale stop: none arrived for {now - last:.2f} s; '
+                               f'the first one back was stamped {age} before it arrived')
 
     def on_gripper(self, msg: Float64) -> None:
         """Store the gripper opening, clipped to 0 .. 0.08 m; NaN/inf are rejected."""
@@ -291,6 +308,8 @@ class IkNode(Node):
             return
         now = self._now()
         cmd = self.servo.update(now)
+        if cmd.status == STATUS_STALE_STOPPING:
+            self._braked_stale = True
         if cmd.source_lost != self._source_was_lost:  # a streamer gone stops the fingers with the arm,
             self.gripper.hold(cmd.source_lost)  # until targets resume or a new gripper command arrives
             self._source_was_lost = cmd.source_lost
