@@ -190,9 +190,11 @@ def test_square_tracking_and_stale_stop(system):
     proc.send_signal(signal.SIGINT)
     log = proc.communicate(timeout=30)[0].decode(errors='replace')
     said = re.search(r'targets again after a stale stop: none arrived for ([0-9.]+) s; '
-                     r'the first one back was stamped (\d+) ms before it arrived', log)
+                     r'the first one back was stamped (\d+) ms before it arrived; '
+                     r'joint states meanwhile at most (\d+) ms apart', log)
     assert said, log[-2000:]
     assert float(said.group(1)) > 1.9 and 480 <= int(said.group(2)) <= 700, said.group(0)  # 2 s without targets
+    assert int(said.group(3)) < 500, said.group(0)  # the loopback arm answered every command meanwhile
 
 
 def test_bad_targets_are_rejected_without_crashing(system):

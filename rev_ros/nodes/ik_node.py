@@ -134,6 +134,8 @@ class IkNode(Node):
         self._source_was_lost = False
         self._last_target_rx = None  # node clock s when the last target arrived
         self._braked_stale = False   # a stale stop since then (said when targets come again)
+        self._last_joint_rx = None   # node clock s when the last joint state arrived
+        self._joint_gap_max = 0.0    # longest wait between two joint states since the last target, s
         self.streamer_gone = False  # liveliness lost and not back: targets are its remains, ignored
         self.q_measured = None
         self.target_position = None  # (3,) last accepted target, m
@@ -201,6 +203,10 @@ class IkNode(Node):
             self._on_joint_state(msg)
 
     def _on_joint_state(self, msg: JointState) -> None:
+        now = self._now()
+        if self._last_joint_rx is not None:
+            self._joint_gap_max = max(self._joint_gap_max, now - self._last_joint_rx)
+        self._last_joint_rx = now
         try:
             if robot.DRIVER_JOINT_NAMES[0] in msg.name:
                 raise MessageError(f'driver-style names {list(msg.name)} (joint0..joint6 are shifted '
@@ -276,17 +282,21 @@ class IkNode(Node):
             self._warn(f'target rejected ({verdict.status}): {verdict.message}')
 
     def _say_targets_again(self, msg: PoseStamped, now: float) -> None:
-        """After a stale stop, say how long targets were missing and how old the first one back
-        was when it arrived: old (more than the gap) means they waited on this side (this node's
-        executor or its host), fresh means the stream itself paused."""
+        """After a stale stop, say how long targets were missing, how old the first one back was
+        when it arrived (old: they waited on this side; fresh: the stream itself paused) and the
+        longest wait between joint states meanwhile (long: this node's executor stalled; short:
+        only the target topic was held up, e.g. a lost sample repaired by the reliable QoS)."""
         last, self._last_target_rx = self._last_target_rx, now
+        joint_gap, self._joint_gap_max = self._joint_gap_max, 0.0
         if not self._braked_stale or last is None:
             return
         self._braked_stale = False
         stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         age = f'{1000 * (now - stamp):.0f} ms' if stamp > 0 else 'unknown (no stamp)'
         self.get_logger().info(f'targets again after a stale stop: none arrived for {now - last:.2f} s; '
-                               f'the first one back was stamped {age} before it arrived')
+                               f'the first one back was stamped {age} before it arrived; joint states '
+                               f'meanwhile at most {1000 * joint_gap:.0f} ms apart (as long as the target gap: '
+                               f'this node\'s executor stalled; short: only the target topic was held up)')
 
     def on_gripper(self, msg: Float64) -> None:
         """Store the gripper opening, clipped to 0 .. 0.08 m; NaN/inf are rejected."""
