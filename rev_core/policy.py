@@ -456,37 +456,34 @@ class RevPolicy:
         """
         t0 = time.perf_counter()
         pending, logits = self._slot_logits(feat)
-        none_guarded = np.zeros(self.n1, dtype=bool)
-        noise, gdh_ms = None, 0.0
-        if self.gripper_guard is None or not pending:
-            ks = self._choose_slots(pending, logits, none_guarded)
-        elif not self.batched_guard:
+        ks = self._choose_slots(pending, logits, np.zeros(self.n1, dtype=bool))
+        plan, noise, gdh_ms = None, None, 0.0
+        if self.gripper_guard is not None and pending:
             t = time.perf_counter()
-            guarded = self._guarded_slots(feat)
+            if self.batched_guard:
+                self._assign_slots(pending, ks)
+                noise = [self._initial_noise(), self._initial_noise()]  # the sequential order's draws
+                unsteered = self._padded_history(), gdh_mask(self.i, self.n1)
+                guide, plan = self._sample_batch(feat, [unsteered, self._gdh_known()], noise)
+                guarded = self._guard(guide)
+            else:
+                guarded = self._guarded_slots(feat)
             gdh_ms = (time.perf_counter() - t) * 1e3
-            ks = self._choose_slots(pending, logits, guarded)
-        else:
-            unguarded = self._choose_slots(pending, logits, none_guarded)
-            self._assign_slots(pending, unguarded)
-            t = time.perf_counter()
-            unsteered = self._padded_history(), gdh_mask(self.i, self.n1)
-            noise = [self._initial_noise(), self._initial_noise()]  # the sequential order's draws
-            plans = self._sample_batch(feat, [unsteered, self._gdh_known()], noise)
-            gdh_ms = (time.perf_counter() - t) * 1e3
-            ks = self._choose_slots(pending, logits, self._guard(plans[0]))
-            if ks == unguarded:
-                timings['tpp_ms'] = (time.perf_counter() - t0) * 1e3 - gdh_ms
-                timings['gdh_ms'] = gdh_ms
-                self._slots_done()
-                return plans[1]
-            self.guard_resamples += 1
+            guarded_ks = self._choose_slots(pending, logits, guarded)
+            if guarded_ks != ks:  # the guard moved a slot: the batch's plan went through the old one
+                ks, plan = guarded_ks, None
+                if self.batched_guard:
+                    self.guard_resamples += 1
         self._assign_slots(pending, ks)
-        self._slots_done()
+        self.tpp_calls += 1
+        self._tpp_pending = False
         timings['tpp_ms'] = (time.perf_counter() - t0) * 1e3 - gdh_ms
-        t = time.perf_counter()
-        anchors = self._sample_batch(feat, [self._gdh_known()], None if noise is None else noise[1:])[0]
-        timings['gdh_ms'] = gdh_ms + (time.perf_counter() - t) * 1e3
-        return anchors
+        if plan is None:
+            t = time.perf_counter()
+            plan = self._sample_batch(feat, [self._gdh_known()], None if noise is None else noise[1:])[0]
+            gdh_ms += (time.perf_counter() - t) * 1e3
+        timings['gdh_ms'] = gdh_ms
+        return plan
 
     def _slot_logits(self, feat) -> tuple[list[int], list[torch.Tensor]]:
         """The pending points that get a slot (the last ones wait unassigned, k = None, when
@@ -520,10 +517,6 @@ class RevPolicy:
     def _assign_slots(self, pending: list[int], ks: list[int]) -> None:
         for j, k in zip(pending, ks):
             self.ks[j] = k
-
-    def _slots_done(self) -> None:
-        self.tpp_calls += 1
-        self._tpp_pending = False
 
     def _guarded_slots(self, feat) -> np.ndarray:
         """(N1,) bool: the slots `gripper_guard` keeps free, around the gripper changes of the

@@ -182,7 +182,7 @@ def run(args) -> int:
                'ik_new_target': bench_ik(args.targets, args.seed)}
     figures.update(bench_cycles(args.cycles, args.seed, args.rate_hz))
     if args.ros:
-        figures['ros_jitter'] = bench_ros(args.ros_seconds, args.rate_hz, getattr(args, 'ik_param', ()))
+        figures['ros_jitter'] = bench_ros(args.ros_seconds, args.rate_hz, args.ik_param)
     text = json.dumps(figures, indent=2)
     print(text)
     out = Path(args.out)

@@ -140,7 +140,6 @@ def bench_reaction(policy, points: int) -> dict:
     rng = np.random.default_rng(1)
     times, seen = {True: [], False: []}, []
     policy.on_anchors = lambda anchors, ks: seen.append(time.perf_counter())
-    resamples = policy.guard_resamples
     try:
         for n in range(points + 2):  # 2 warm-up points (the batch's traces)
             point = rng.uniform([0.15, -0.2, 0.05], [0.4, 0.2, 0.35])

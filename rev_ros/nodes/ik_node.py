@@ -216,7 +216,7 @@ class IkNode(Node):
             self._warn(f'ignoring joint state: {err}')
             return
         was_started, was_resyncing = self.started, self.servo.resyncing
-        verdict = self.servo.observe_joints(q, self._now())
+        verdict = self.servo.observe_joints(q, now)
         if not verdict.accepted:
             self._warn(f'ignoring joint state: {verdict.reason}')
             return

@@ -333,7 +333,7 @@ def _serve(conn: Connection, abort: _AbortWatch) -> int:
     policy = controller.policy
     if hasattr(policy, 'abort'):
         policy.abort = abort
-    urgency = _Urgency(spec.priority, spec.priority_scope, getattr(spec, 'nice', 0))
+    urgency = _Urgency(spec.priority, spec.priority_scope, spec.nice)
     if hasattr(policy, 'on_anchors'):
         def on_anchors(anchors, ks):
             conn.send(('anchors', abort.current, anchors, ks))
