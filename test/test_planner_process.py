@@ -214,3 +214,25 @@ def test_planner_nice_holds_for_a_reaction_on_the_thread_and_its_session_group()
     else:
         assert got['value'] == -5 and [n for n, _ in got['seen']] == [0, -5, 0], got
         assert groups in ([None] * 3, [0, -5, 0]), groups
+
+
+@pytest.mark.skipif(not hasattr(os, 'setpriority'), reason='Linux scheduling calls')
+def test_planner_nice_with_scope_all_holds_for_every_plan():
+    """Scope 'all': the nice is set at start-up and stays through begin() and end()."""
+    import json
+    code = ('import json, os, threading\n'
+            'from rev_ros.rollout.planner_process import _Urgency\n'
+            'tid = threading.get_native_id()\n'
+            'u = _Urgency(0, "all", -5)\n'
+            'seen = [os.getpriority(os.PRIO_PROCESS, tid)]\n'
+            'u.begin(); seen.append(os.getpriority(os.PRIO_PROCESS, tid))\n'
+            'u.end(); seen.append(os.getpriority(os.PRIO_PROCESS, tid))\n'
+            'print(json.dumps({"value": u.nice.value, "seen": seen}))\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60,
+                         start_new_session=True)
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout)
+    if 'asked for nice -5' in out.stderr:  # no permission: said once, stays at 0
+        assert got == {'value': 0, 'seen': [0, 0, 0]}
+    else:
+        assert got == {'value': -5, 'seen': [-5, -5, -5]}, got

@@ -373,22 +373,27 @@ class _Urgency:
     receivers) alone. A refused priority or nice is said once, here, and never asked for again."""
 
     def __init__(self, priority: int, scope: str, nice: int = 0):
+        self.scoped = scope == 'reaction'
         granted = _plan_with_priority(priority)
-        self.priority = int(priority) if granted and scope == 'reaction' else 0
+        self.priority = int(priority) if granted and self.scoped else 0
         self.nice = _CfsNice(nice)
-        if self.nice.value and scope == 'all':
-            self.nice.apply()
-            self.nice.value = 0  # kept for good: end() leaves it
         self.on = bool(self.priority)
-        self.end()  # scope 'reaction': wait for requests on the normal scheduler
+        if self.scoped:
+            self.end()  # wait for requests on the normal scheduler at nice 0
+        else:
+            self.nice.apply()  # kept for good, as the SCHED_FIFO priority: begin() and end() do nothing
 
     def begin(self) -> None:
+        if not self.scoped:
+            return
         self.nice.apply()
         if self.priority and not self.on:
             from rev_ros.rollout.periodic import set_fifo_scheduling
             self.on = set_fifo_scheduling(self.priority).startswith('SCHED_FIFO')
 
     def end(self) -> None:
+        if not self.scoped:
+            return
         if self.on:
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
             self.on = False
