@@ -14,8 +14,9 @@ class SimBridgeConfig:
         max_catch_up_steps: most physics steps one tick may run to catch up with wall time.
         joint_state_hz: rate of /joint_states, joint_states_single and end_pose, Hz.
         end_pose_hz: a lower rate of end_pose alone, Hz (every n-th joint state, n =
-            round(joint_state_hz / end_pose_hz)); 0 = joint_state_hz. Nothing in the stack reads
-            end_pose: it is for observers (`rev bench referring` samples the tcp at 50 Hz).
+            round(joint_state_hz / end_pose_hz)); 0 = joint_state_hz. No node of the stack reads
+            end_pose, only observers do (`rev demo`'s recorder; `rev bench referring` samples the
+            tcp at 50 Hz).
         camera_hz: rate of the colour / depth images and camera_info, Hz.
         status_hz: rate of /sim/task_status, Hz.
         camera_width: image width, px.
