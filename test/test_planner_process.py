@@ -186,12 +186,10 @@ def test_reaction_scope_plans_on_the_normal_scheduler_but_for_new_points_until_t
     assert out.stdout.split() == [str(granted), 'True', 'True'], out.stdout
 
 
-@pytest.mark.skipif(not hasattr(os, 'setpriority'), reason='Linux scheduling calls')
-def test_planner_nice_holds_for_a_reaction_on_the_thread_and_its_session_group():
-    """planner_nice -5, scope 'reaction': nice 0 while waiting, -5 on the planning thread (and on
-    its session's autogroup, where the kernel has them) from begin() to end(), then 0 again; an
-    unprivileged process is told once and stays at 0. In a child in its own session, so that the
-    test's own group is not touched."""
+def _nice_through_a_plan(scope: str) -> tuple[dict, bool]:
+    """_Urgency(nice -5, `scope`) in a child in its own session (so that the test's own task
+    group is not touched): {'value': its nice, 'seen': [[thread nice, group nice or None]] at
+    start-up, after begin() and after end()}, and whether the nice was refused (and said)."""
     import json
     code = ('import json, os, threading\n'
             'from rev_ros.rollout.planner_process import _Urgency, _autogroup_enabled, AUTOGROUP\n'
@@ -199,7 +197,7 @@ def test_planner_nice_holds_for_a_reaction_on_the_thread_and_its_session_group()
             'def now():\n'
             '    group = int(open(AUTOGROUP).read().split()[-1]) if _autogroup_enabled() else None\n'
             '    return [os.getpriority(os.PRIO_PROCESS, tid), group]\n'
-            'u = _Urgency(0, "reaction", -5)\n'
+            f'u = _Urgency(0, "{scope}", -5)\n'
             'seen = [now()]\n'
             'u.begin(); seen.append(now())\n'
             'u.end(); seen.append(now())\n'
@@ -207,9 +205,17 @@ def test_planner_nice_holds_for_a_reaction_on_the_thread_and_its_session_group()
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60,
                          start_new_session=True)
     assert out.returncode == 0, out.stderr
-    got = json.loads(out.stdout)
+    return json.loads(out.stdout), 'asked for nice -5' in out.stderr
+
+
+@pytest.mark.skipif(not hasattr(os, 'setpriority'), reason='Linux scheduling calls')
+def test_planner_nice_holds_for_a_reaction_on_the_thread_and_its_session_group():
+    """planner_nice -5, scope 'reaction': nice 0 while waiting, -5 on the planning thread (and on
+    its session's autogroup, where the kernel has them) from begin() to end(), then 0 again; an
+    unprivileged process is told once and stays at 0."""
+    got, refused = _nice_through_a_plan('reaction')
     groups = [g for _, g in got['seen']]
-    if 'asked for nice -5' in out.stderr:  # no permission: said once, never asked for again
+    if refused:  # no permission: said once, never asked for again
         assert got['value'] == 0 and [n for n, _ in got['seen']] == [0, 0, 0]
     else:
         assert got['value'] == -5 and [n for n, _ in got['seen']] == [0, -5, 0], got
@@ -219,20 +225,10 @@ def test_planner_nice_holds_for_a_reaction_on_the_thread_and_its_session_group()
 @pytest.mark.skipif(not hasattr(os, 'setpriority'), reason='Linux scheduling calls')
 def test_planner_nice_with_scope_all_holds_for_every_plan():
     """Scope 'all': the nice is set at start-up and stays through begin() and end()."""
-    import json
-    code = ('import json, os, threading\n'
-            'from rev_ros.rollout.planner_process import _Urgency\n'
-            'tid = threading.get_native_id()\n'
-            'u = _Urgency(0, "all", -5)\n'
-            'seen = [os.getpriority(os.PRIO_PROCESS, tid)]\n'
-            'u.begin(); seen.append(os.getpriority(os.PRIO_PROCESS, tid))\n'
-            'u.end(); seen.append(os.getpriority(os.PRIO_PROCESS, tid))\n'
-            'print(json.dumps({"value": u.nice.value, "seen": seen}))\n')
-    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60,
-                         start_new_session=True)
-    assert out.returncode == 0, out.stderr
-    got = json.loads(out.stdout)
-    if 'asked for nice -5' in out.stderr:  # no permission: said once, stays at 0
-        assert got == {'value': 0, 'seen': [0, 0, 0]}
+    got, refused = _nice_through_a_plan('all')
+    groups = [g for _, g in got['seen']]
+    if refused:  # no permission: said once, stays at 0
+        assert got['value'] == 0 and [n for n, _ in got['seen']] == [0, 0, 0]
     else:
-        assert got == {'value': -5, 'seen': [-5, -5, -5]}, got
+        assert got['value'] == -5 and [n for n, _ in got['seen']] == [-5, -5, -5], got
+        assert groups in ([None] * 3, [-5, -5, -5]), groups
