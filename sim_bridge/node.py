@@ -27,6 +27,7 @@ from std_srvs.srv import Trigger
 from rev_msgs_py import qos
 from rev_msgs_py.executors import executor_kind, make_executor
 from rev_msgs_py.params import declare_from_dataclass, watch_parameters
+from rev_msgs_py.polled import PolledSubscription
 from rev_msgs_py.camera_info import intrinsics_to_camera_info
 from rev_msgs_py.image import numpy_to_image
 from rev_msgs_py.joint_state import build_joint_state
@@ -90,7 +91,8 @@ class SimBridgeNode(Node):
         self.pub_info = self.create_publisher(CameraInfo, c.camera_info_topic, qos.SENSOR_DATA)
         self.pub_status = self.create_publisher(DiagnosticStatus, c.task_status_topic, qos.LATCHED)
         self.pub_clock = self.create_publisher(Clock, c.clock_topic, 10) if c.publish_clock else None
-        self.create_subscription(JointState, c.joint_ctrl_topic, self._on_command, qos.COMMANDS)
+        # taken by the physics tick, which applies them before it steps (rev_msgs_py.polled)
+        self.commands = PolledSubscription(self, JointState, c.joint_ctrl_topic, qos.COMMANDS)
         self.create_service(Trigger, c.reset_service, self._on_reset)
         self.create_timer(c.steps_per_tick / c.physics_hz, self._on_physics)
         self.rate_timers = {name: self.create_timer(1.0 / getattr(c, name), getattr(self, method))
@@ -107,6 +109,8 @@ class SimBridgeNode(Node):
         self._captured = False  # commands are applied once one comes within reset_capture_rad
 
     def _on_physics(self) -> None:
+        for msg in self.commands.take_all():  # oldest first: the newest valid one is the arm's target
+            self._on_command(msg)
         due = int((time.monotonic() - self._wall_start) * self.cfg.physics_hz) - self.world.steps
         n = min(max(due, 0), self.cfg.max_catch_up_steps)
         if n:

@@ -1,10 +1,12 @@
-"""Executor overhead: CPU a node spends per received message, EventsExecutor vs SingleThreadedExecutor.
+"""Executor overhead: CPU a node spends per received message, EventsExecutor vs SingleThreadedExecutor,
+and a subscription the executor never wakes for ('polled': rev_msgs_py.polled, taken by the timer).
 
 A publisher process sends sensor_msgs/JointState (7 joints) at `--rate` Hz, as the PiPER driver
 and sim_bridge_node do; for each executor kind a fresh subscriber process (one subscription
 with an empty callback and a 30 Hz timer, spun the way the project's nodes spin:
 `spin_once(timeout_sec=0.1)` until stopped) runs `--seconds` after a 2 s warm-up, and reports
-the messages it took and its own CPU time (user + system) over that window. The figure per kind:
+the messages it took and its own CPU time (user + system) over that window; 'polled' spins a
+SingleThreadedExecutor and its 30 Hz timer takes every message waiting (depth 10). The figure per kind:
 CPU percent of one core and CPU microseconds per message. REV_EXECUTOR (rev_msgs_py.executors)
 selects the kind in the nodes.
 """
@@ -17,6 +19,7 @@ from pathlib import Path
 
 from rev_msgs_py.executors import EXECUTOR_KINDS
 
+KINDS = EXECUTOR_KINDS + ('polled',)
 TOPIC = '/rev_bench_executor/joint_states'
 
 
@@ -24,7 +27,7 @@ def add_arguments(parser) -> None:
     """Options of `rev bench executor`."""
     parser.add_argument('--rate', type=float, default=200.0, help='published messages per second')
     parser.add_argument('--seconds', type=float, default=8.0, help='measured seconds per executor kind')
-    parser.add_argument('--kinds', nargs='+', default=list(EXECUTOR_KINDS), choices=EXECUTOR_KINDS)
+    parser.add_argument('--kinds', nargs='+', default=list(KINDS), choices=KINDS)
 
 
 def _publish(rate: float, seconds: float) -> None:
@@ -50,9 +53,15 @@ def _subscribe(kind: str, seconds: float) -> None:
     rclpy.init()
     node = rclpy.create_node('rev_bench_executor_sub')
     count = [0]
-    node.create_subscription(JointState, TOPIC, lambda _m: count.__setitem__(0, count[0] + 1), 10)
-    node.create_timer(1.0 / 30.0, lambda: None)
-    executor = make_executor(kind=kind)
+    if kind == 'polled':
+        from rev_msgs_py import qos
+        from rev_msgs_py.polled import PolledSubscription
+        polled = PolledSubscription(node, JointState, TOPIC, qos.STATE)
+        node.create_timer(1.0 / 30.0, lambda: count.__setitem__(0, count[0] + len(polled.take_all())))
+    else:
+        node.create_subscription(JointState, TOPIC, lambda _m: count.__setitem__(0, count[0] + 1), 10)
+        node.create_timer(1.0 / 30.0, lambda: None)
+    executor = make_executor(kind='single' if kind == 'polled' else kind)
     executor.add_node(node)
 
     def spin(duration):

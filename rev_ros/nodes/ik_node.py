@@ -21,6 +21,7 @@ from std_msgs.msg import Empty, Float64
 from rev_msgs_py import qos, topics
 from rev_msgs_py.errors import MessageError
 from rev_msgs_py.joint_state import build_joint_state, joint_positions
+from rev_msgs_py.polled import PolledSubscription
 from rev_msgs_py.status import make_status
 from rev_ros.arm import robot
 from rev_ros.arm.gripper import GripperRamp
@@ -147,8 +148,8 @@ class IkNode(Node):
         self.status_pub = self.create_publisher(DiagnosticStatus, self.cfg.status_topic, qos.LATCHED)
         self.create_subscription(PoseStamped, self.cfg.target_topic, self.on_target, qos.COMMANDS)
         self.create_subscription(Float64, self.cfg.gripper_topic, self.on_gripper, qos.COMMANDS)
-        self.create_subscription(JointState, self.cfg.joint_states_topic, self.on_joint_state,
-                                 qos.STATE)
+        # taken at the start of every command cycle, not by the executor (rev_msgs_py.polled)
+        self.joint_states = PolledSubscription(self, JointState, self.cfg.joint_states_topic, qos.STATE)
         self.lock = threading.Lock()
         self._watch_target_liveliness()
         if self.cfg.precise_timing:
@@ -189,6 +190,8 @@ class IkNode(Node):
 
     def _locked_cycle(self) -> None:
         with self.lock:
+            for msg in self.joint_states.take_all():  # the measured joints received since the last cycle
+                self._on_joint_state(msg)
             self.on_timer()
 
     def destroy_node(self):

@@ -53,6 +53,7 @@ from rev_msgs_py.executors import ThreadWake
 from rev_msgs_py.geometry import point_stamped_to_referring_point, pose7_to_pose_stamped
 from rev_msgs_py.image import to_rgb
 from rev_msgs_py.joint_state import joint_positions
+from rev_msgs_py.polled import PolledSubscription
 from rev_msgs_py.status import make_status
 from rev_msgs_py.time import stamp_to_seconds
 from rev_ros.arm import robot
@@ -89,7 +90,7 @@ JUMP_HOLD_S = 1.0
 PATH_BYTES_PER_POSE = 256  # a serialised PoseStamped is ~80 bytes plus its frame_id
 SWITCH_INTERVAL_S = 0.001  # sys.setswitchinterval of the node process (see main)
 LOOKAHEAD_MARGIN = 1.5  # adaptive lookahead: the slowest recent step times this, plus 2 targets
-JOINT_STATE_PERIOD_S = 0.02  # at most one /joint_states message in this many s is read (_on_joint_bytes)
+JOINT_STATE_PERIOD_S = 0.02  # /joint_states is read every this many s, its newest message (_on_joint_timer)
 
 
 class PolicyNode(Node):
@@ -220,7 +221,6 @@ class PolicyNode(Node):
         self.tcp_pose = None
         self.q6 = None
         self.last_joint_time = None
-        self._joint_read_time = -float('inf')  # when a /joint_states message was last read (monotonic s)
         self.last_joint_stamp = None  # header stamp of the last accepted joint state, s
         self.ik_state, self.ik_state_time = '', None  # ik_node's last status word and its receive time
         self.gripper_m = robot.GRIPPER_MAX_M
@@ -262,7 +262,8 @@ class PolicyNode(Node):
     def _init_io(self):
         cfg = self.cfg
         self.create_subscription(Image, cfg.image_topic, self._on_image, qos.SENSOR_DATA)
-        self.create_subscription(JointState, cfg.joint_states_topic, self._on_joint_bytes, qos.STATE, raw=True)
+        self.joint_states = PolledSubscription(self, JointState, cfg.joint_states_topic, qos.STATE, raw=True)
+        self.create_timer(JOINT_STATE_PERIOD_S, self._on_joint_timer)
         self.create_subscription(PointStamped, cfg.referring_point_topic, self._locked(self._on_point), qos.COMMANDS)
         self.create_subscription(DiagnosticStatus, cfg.ik_status_topic, self._on_ik_status, qos.LATCHED)
         self.create_subscription(Path, cfg.referring_path_topic, self._locked(self._on_path_bytes), qos.COMMANDS,
@@ -314,15 +315,16 @@ class PolicyNode(Node):
             return True
         return float(np.max(np.abs(q - self.q6) / self.max_joint_speed)) / dt > TELEPORT_SPEED_RATIO
 
+    def _on_joint_timer(self) -> None:
+        """Read the newest /joint_states message every JOINT_STATE_PERIOD_S (the older ones are
+        dropped unread). The arm streams at 200 Hz and the policy plans at 30 Hz; a callback
+        per message cost the node about 0.9 ms of CPU each (rev_msgs_py.polled)."""
+        raw = self.joint_states.take_latest()
+        if raw is not None:
+            self._on_joint_bytes(raw)
+
     def _on_joint_bytes(self, raw: bytes):
-        """/joint_states as CDR bytes: the first message after JOINT_STATE_PERIOD_S since the last
-        one read is deserialised and read, the others are dropped unread. The arm's 200 Hz stream
-        made the executor build 200 messages a second in Python, each holding the interpreter lock
-        the target stream thread needs; the policy plans from the newest state at 30 Hz."""
-        now = time.monotonic()
-        if now - self._joint_read_time < JOINT_STATE_PERIOD_S:
-            return
-        self._joint_read_time = now
+        """/joint_states as CDR bytes: deserialised and read (a malformed one is rejected)."""
         try:
             msg = deserialize_message(raw, JointState)
         except Exception as err:  # noqa: BLE001 - a malformed serialisation is bad input, not a crash
