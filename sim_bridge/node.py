@@ -7,6 +7,9 @@ Publishes   /joint_states (joint1..joint6 + 'gripper'), joint_states_single (joi
 Serves      /sim/reset (std_srvs/Trigger): rebuild the world for the current `task` / `seed`
             parameters (changes made with `ros2 param set` take effect here).
 Physics runs in real time: each tick runs the steps that wall time asks for (bounded catch-up).
+The physics ticks and the joint-state publisher run on one thread of their own (TickLoop, not
+executor timers: cheaper per tick); the camera, status, reset and parameters on the executor,
+every access to the world under one lock.
 """
 import dataclasses
 import sys
@@ -39,6 +42,7 @@ from sim_bridge.command import ARM_NAMES, CommandError, check_command
 from sim_bridge.description import DescriptionPublisher
 from sim_bridge.sim_config import load_sim_config
 from sim_bridge.tasks import load_task
+from sim_bridge.tick_loop import TickLoop
 from sim_bridge.world import SimWorld
 
 NODE_NAME = 'sim_bridge_node'
@@ -53,7 +57,8 @@ READ_ONLY = ('physics_hz', 'steps_per_tick', 'camera_width', 'camera_height', 'p
                                      if f.name.endswith(('_topic', '_service')))
 RANGES = {'joint_state_hz': (1.0, 1000.0), 'end_pose_hz': (0.0, 1000.0), 'camera_hz': (0.5, 120.0), 'status_hz': (0.1, 100.0),
           'warn_throttle_s': (0.0, 60.0), 'max_catch_up_steps': (1, 10000), 'reset_capture_rad': (1e-4, 3.2)}
-RATE_TIMERS = {'joint_state_hz': '_publish_state', 'camera_hz': '_publish_camera', 'status_hz': '_publish_status'}
+RATE_TIMERS = {'camera_hz': '_publish_camera', 'status_hz': '_publish_status'}  # joint_state_hz: the TickLoop
+SWITCH_INTERVAL_S = 0.001  # sys.setswitchinterval (main): the loop thread waits at most this for the GIL
 
 
 class SimBridgeNode(Node):
@@ -67,6 +72,8 @@ class SimBridgeNode(Node):
                                      frame_id=self.cfg.camera_frame)
         self.sim = dataclasses.replace(sim, physics_hz=self.cfg.physics_hz, camera=camera)
         self.world = SimWorld(load_task(self.cfg.task), sim=self.sim)
+        self.world_lock = threading.RLock()  # the TickLoop's thread and the executor's
+        self.loop = None
         self._last_warn = {}
         self._make_interfaces()
         watch_parameters(self, lambda: self.cfg, self._apply_config, self._check_config)
@@ -74,7 +81,28 @@ class SimBridgeNode(Node):
         self.description = DescriptionPublisher(self, self.world, self.cfg.base_frame, self.cfg.camera_frame)
         self._tf_every = max(1, int(round(self.cfg.joint_state_hz / 50.0)))  # TF at about 50 Hz
         self._state_count = 0
+        self.loop = TickLoop({'physics': (lambda: self.cfg.steps_per_tick / self.cfg.physics_hz,
+                                          self._locked(self._on_physics)),
+                              'state': (lambda: 1.0 / self.cfg.joint_state_hz, self._locked(self._publish_state))},
+                             on_error=self._on_loop_error, name='sim_tick_loop')
         self.get_logger().info(f'sim bridge ready: task {self.cfg.task}, seed {self.cfg.seed}')
+
+    def _locked(self, fn):
+        """`fn` run under the world's lock."""
+        def run(*args):
+            with self.world_lock:
+                return fn(*args)
+        return run
+
+    def _on_loop_error(self, job: str, err: Exception) -> None:
+        if self.context.ok():  # at shutdown a publish into the closing context fails: quiet
+            self._warn(f'loop_{job}', f'{job} tick failed: {type(err).__name__}: {err}')
+
+    def destroy_node(self):
+        """Stop the tick loop, then destroy the node."""
+        if self.loop is not None:
+            self.loop.stop()
+        return super().destroy_node()
 
     def _end_pose_every(self) -> int:
         """end_pose goes out with every n-th joint state (end_pose_hz; 0 = all of them)."""
@@ -93,9 +121,8 @@ class SimBridgeNode(Node):
         self.pub_clock = self.create_publisher(Clock, c.clock_topic, 10) if c.publish_clock else None
         # taken by the physics tick, which applies them before it steps (rev_msgs_py.polled)
         self.commands = PolledSubscription(self, JointState, c.joint_ctrl_topic, qos.COMMANDS)
-        self.create_service(Trigger, c.reset_service, self._on_reset)
-        self.create_timer(c.steps_per_tick / c.physics_hz, self._on_physics)
-        self.rate_timers = {name: self.create_timer(1.0 / getattr(c, name), getattr(self, method))
+        self.create_service(Trigger, c.reset_service, self._locked(self._on_reset))
+        self.rate_timers = {name: self.create_timer(1.0 / getattr(c, name), self._locked(getattr(self, method)))
                             for name, method in RATE_TIMERS.items()}
 
     # ---- world --------------------------------------------------------------------------------
@@ -181,7 +208,7 @@ class SimBridgeNode(Node):
         for name, method in RATE_TIMERS.items():
             if getattr(cfg, name) != getattr(old, name):
                 self.destroy_timer(self.rate_timers[name])
-                self.rate_timers[name] = self.create_timer(1.0 / getattr(cfg, name), getattr(self, method))
+                self.rate_timers[name] = self.create_timer(1.0 / getattr(cfg, name), self._locked(getattr(self, method)))
 
     # ---- publishers ---------------------------------------------------------------------------
     def _publish_state(self) -> None:
@@ -266,6 +293,7 @@ def main(args=None) -> int:
     # SIGINT / SIGTERM only stop the spin loop: rclpy's handlers would shut the context down
     # under a running callback ('Unable to convert call argument' in _take_subscription).
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
     enable_stack_dumps()  # kill -USR1 <pid>: every thread's Python stack on stderr
     stop = StopRequest(STOP_DEADLINE_S)  # kept until the process ends
     node = None
@@ -294,7 +322,8 @@ def _spin_until(node: Node, stop: threading.Event, poll_s: float = 0.1) -> None:
 
 def _close_quietly(node) -> None:
     """Close the world, destroy the node, shut rclpy down; one line per failure, no traceback."""
-    steps = [] if node is None else [('world.close', node.world.close), ('destroy_node', node.destroy_node)]
+    steps = [] if node is None else [('loop.stop', node.loop.stop if node.loop else lambda: None),
+                                     ('world.close', node.world.close), ('destroy_node', node.destroy_node)]
     for label, step in steps + [('shutdown', rclpy.try_shutdown)]:
         try:
             step()

@@ -157,6 +157,37 @@ def test_end_pose_hz_thins_out_end_pose_alone_live(bridge):
     assert proc.poll() is None
 
 
+def test_joint_state_hz_set_live_retimes_the_tick_loop(bridge):
+    """The joint states come from the bridge's tick loop (not an executor timer): a live
+    `joint_state_hz:=50` on the 100 Hz bridge halves their rate, and the arm still follows."""
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    proc, node = bridge
+    joints = []
+    node.create_subscription(JointState, '/joint_states', lambda m: joints.append(time.monotonic()), qos.STATE)
+
+    def rate():
+        assert spin_until(node, lambda: len(joints) > 2, 10.0)
+        t0 = time.monotonic() + 0.3  # past the change
+        spin_until(node, lambda: False, 2.3)
+        return sum(1 for t in joints if t >= t0) / 2.0
+    before = rate()
+    client = node.create_client(SetParameters, '/sim_bridge_node/set_parameters')
+    assert client.wait_for_service(timeout_sec=10.0)
+    request = SetParameters.Request(parameters=[Parameter(name='joint_state_hz', value=ParameterValue(
+        type=ParameterType.PARAMETER_DOUBLE, double_value=50.0))])
+    future = client.call_async(request)
+    assert spin_until(node, future.done, 10.0) and future.result().results[0].successful
+    try:
+        after = rate()
+    finally:
+        request.parameters[0].value.double_value = 100.0
+        future = client.call_async(request)
+        spin_until(node, future.done, 10.0)
+    assert before > 70 and before / after == pytest.approx(2.0, abs=0.3), (before, after)
+    assert proc.poll() is None
+
+
 def test_help_exits_without_ros():
     out = subprocess.run([sys.executable, '-m', 'sim_bridge.node', '--help'], capture_output=True, text=True,
                          timeout=60)
