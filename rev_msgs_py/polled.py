@@ -16,6 +16,8 @@ reader's history (KEEP_LAST `depth` of the profile: older ones are overwritten) 
 """
 from rclpy.callback_groups import CallbackGroup
 
+MAX_LATEST_ROUNDS = 4  # take_latest reads at most this many batches more after a full one
+
 
 class _NeverExecuted(CallbackGroup):
     """A callback group whose entities the executor never waits on nor runs."""
@@ -77,9 +79,8 @@ class PolledSubscription:
     def take_latest(self):
         """The newest message received since the last take, or None (the older ones are dropped)."""
         taken = self.take_all()
-        while len(taken) == 2 * max(self.depth, 1):  # a full batch: there may be newer ones waiting
-            more = self.take_all()
-            if not more:
+        for _ in range(MAX_LATEST_ROUNDS):  # a full batch: newer ones may be waiting (a flood: bounded)
+            if len(taken) < 2 * max(self.depth, 1):
                 break
-            taken = more
+            taken = self.take_all() or taken
         return taken[-1] if taken else None

@@ -38,6 +38,15 @@ def _matched(pub, executor, timeout=10.0):
     assert pub.get_subscription_count() == 1
 
 
+def _wired(nodes, topic, sub_depth, raw=False):
+    """A PolledSubscription on the reader and a matched publisher (depth 10) on the writer."""
+    reader, writer, executor = nodes
+    polled = PolledSubscription(reader, Int32, topic, _qos(sub_depth), raw=raw)
+    pub = writer.create_publisher(Int32, topic, _qos(10))
+    _matched(pub, executor)
+    return polled, pub
+
+
 def _spin(executor, seconds):
     end = time.monotonic() + seconds
     while time.monotonic() < end:
@@ -45,10 +54,8 @@ def _spin(executor, seconds):
 
 
 def test_messages_wait_for_take_all_in_order_while_the_executor_spins(nodes):
-    reader, writer, executor = nodes
-    polled = PolledSubscription(reader, Int32, 'polled_numbers', _qos(10))
-    pub = writer.create_publisher(Int32, 'polled_numbers', _qos(10))
-    _matched(pub, executor)
+    reader, _, executor = nodes
+    polled, pub = _wired(nodes, 'polled_numbers', 10)
     for i in range(5):
         pub.publish(Int32(data=i))
     _spin(executor, 0.5)  # the executor does not take them
@@ -60,10 +67,8 @@ def test_messages_wait_for_take_all_in_order_while_the_executor_spins(nodes):
 
 
 def test_only_the_newest_depth_messages_wait_and_take_latest_gives_the_newest(nodes):
-    reader, writer, executor = nodes
-    polled = PolledSubscription(reader, Int32, 'polled_burst', _qos(3))
-    pub = writer.create_publisher(Int32, 'polled_burst', _qos(10))
-    _matched(pub, executor)
+    executor = nodes[2]
+    polled, pub = _wired(nodes, 'polled_burst', 3)
     for i in range(20):
         pub.publish(Int32(data=i))
     _spin(executor, 0.5)
@@ -77,10 +82,8 @@ def test_only_the_newest_depth_messages_wait_and_take_latest_gives_the_newest(no
 
 def test_raw_takes_give_cdr_bytes(nodes):
     from rclpy.serialization import deserialize_message
-    reader, writer, executor = nodes
-    polled = PolledSubscription(reader, Int32, 'polled_raw', _qos(10), raw=True)
-    pub = writer.create_publisher(Int32, 'polled_raw', _qos(10))
-    _matched(pub, executor)
+    executor = nodes[2]
+    polled, pub = _wired(nodes, 'polled_raw', 10, raw=True)
     pub.publish(Int32(data=7))
     _spin(executor, 0.3)
     raw = polled.take_latest()

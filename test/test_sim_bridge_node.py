@@ -124,12 +124,30 @@ def test_bridge_reset_service(bridge):
     assert proc.poll() is None
 
 
+def _set_double(node, name: str, value: float) -> bool:
+    """Set the bridge's parameter `name` to `value` live, as `ros2 param set` does; True if taken."""
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    client = node.create_client(SetParameters, '/sim_bridge_node/set_parameters')
+    assert client.wait_for_service(timeout_sec=10.0)
+    future = client.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(
+        type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)))]))
+    ok = spin_until(node, future.done, 10.0) and future.result().results[0].successful
+    node.destroy_client(client)
+    return ok
+
+
+def _counted_after(node, times, seconds=2.0) -> int:
+    """How many of `times` (appended by a subscription) fall in `seconds` starting 0.3 s from now."""
+    t0 = time.monotonic() + 0.3  # past a change just made
+    spin_until(node, lambda: False, seconds + 0.3)
+    return sum(1 for t in times if t >= t0)
+
+
 def test_end_pose_hz_thins_out_end_pose_alone_live(bridge):
     """end_pose at joint_state_hz by default; `end_pose_hz:=25` (set live, as `ros2 param set`
     does) sends it with every 4th joint state of the 100 Hz bridge, joint states unchanged."""
     from geometry_msgs.msg import Pose
-    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-    from rcl_interfaces.srv import SetParameters
     proc, node = bridge
     joints, poses = [], []
     node.create_subscription(JointState, '/joint_states', lambda m: joints.append(time.monotonic()), qos.STATE)
@@ -142,48 +160,27 @@ def test_end_pose_hz_thins_out_end_pose_alone_live(bridge):
         window = lambda ts: sum(1 for t in ts if t >= t0)  # noqa: E731
         return window(joints) / max(window(poses), 1)
     assert ratio() == pytest.approx(1.0, abs=0.1)
-    client = node.create_client(SetParameters, '/sim_bridge_node/set_parameters')
-    assert client.wait_for_service(timeout_sec=10.0)
-    request = SetParameters.Request(parameters=[Parameter(name='end_pose_hz', value=ParameterValue(
-        type=ParameterType.PARAMETER_DOUBLE, double_value=25.0))])
-    future = client.call_async(request)
-    assert spin_until(node, future.done, 10.0) and future.result().results[0].successful
+    assert _set_double(node, 'end_pose_hz', 25.0)
     try:
         assert ratio() == pytest.approx(4.0, abs=0.4)
     finally:
-        request.parameters[0].value.double_value = 0.0
-        future = client.call_async(request)
-        spin_until(node, future.done, 10.0)
+        _set_double(node, 'end_pose_hz', 0.0)
     assert proc.poll() is None
 
 
 def test_joint_state_hz_set_live_retimes_the_tick_loop(bridge):
     """The joint states come from the bridge's tick loop (not an executor timer): a live
-    `joint_state_hz:=50` on the 100 Hz bridge halves their rate, and the arm still follows."""
-    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-    from rcl_interfaces.srv import SetParameters
+    `joint_state_hz:=50` on the 100 Hz bridge halves their rate."""
     proc, node = bridge
     joints = []
     node.create_subscription(JointState, '/joint_states', lambda m: joints.append(time.monotonic()), qos.STATE)
-
-    def rate():
-        assert spin_until(node, lambda: len(joints) > 2, 10.0)
-        t0 = time.monotonic() + 0.3  # past the change
-        spin_until(node, lambda: False, 2.3)
-        return sum(1 for t in joints if t >= t0) / 2.0
-    before = rate()
-    client = node.create_client(SetParameters, '/sim_bridge_node/set_parameters')
-    assert client.wait_for_service(timeout_sec=10.0)
-    request = SetParameters.Request(parameters=[Parameter(name='joint_state_hz', value=ParameterValue(
-        type=ParameterType.PARAMETER_DOUBLE, double_value=50.0))])
-    future = client.call_async(request)
-    assert spin_until(node, future.done, 10.0) and future.result().results[0].successful
+    assert spin_until(node, lambda: len(joints) > 2, 10.0)
+    before = _counted_after(node, joints) / 2.0
+    assert _set_double(node, 'joint_state_hz', 50.0)
     try:
-        after = rate()
+        after = _counted_after(node, joints) / 2.0
     finally:
-        request.parameters[0].value.double_value = 100.0
-        future = client.call_async(request)
-        spin_until(node, future.done, 10.0)
+        _set_double(node, 'joint_state_hz', 100.0)
     assert before > 70 and before / after == pytest.approx(2.0, abs=0.3), (before, after)
     assert proc.poll() is None
 
