@@ -200,12 +200,9 @@ class IkNode(Node):
             self.loop.stop()
         return super().destroy_node()
 
-    def on_joint_state(self, msg: JointState) -> None:
-        """Keep the measured joints; the first message starts the servo there."""
-        with self.lock:
-            self._on_joint_state(msg)
-
     def _on_joint_state(self, msg: JointState) -> None:
+        """Keep the measured joints; the first message starts the servo there (the command
+        cycle calls it, under the lock, for each joint state taken)."""
         now = self._now()
         if self._last_joint_rx is not None:
             self._joint_gap_max = max(self._joint_gap_max, now - self._last_joint_rx)
@@ -287,8 +284,10 @@ class IkNode(Node):
     def _say_targets_again(self, msg: PoseStamped, now: float) -> None:
         """After a stale stop, say how long targets were missing, how old the first one back was
         when it arrived (old: they waited on this side; fresh: the stream itself paused) and the
-        longest wait between joint states meanwhile (long: this node's executor stalled; short:
-        only the target topic was held up, e.g. a lost sample repaired by the reliable QoS)."""
+        longest wait between joint states meanwhile (they are taken by the command cycle, the
+        targets by the executor; long: the arm side or the command cycle stalled; short: the
+        targets were held up, in this node's executor or on the topic, e.g. a lost sample
+        repaired by the reliable QoS)."""
         last, self._last_target_rx = self._last_target_rx, now
         joint_gap, self._joint_gap_max = self._joint_gap_max, 0.0
         if not self._braked_stale or last is None:
@@ -299,7 +298,8 @@ class IkNode(Node):
         self.get_logger().info(f'targets again after a stale stop: none arrived for {now - last:.2f} s; '
                                f'the first one back was stamped {age} before it arrived; joint states '
                                f'meanwhile at most {1000 * joint_gap:.0f} ms apart (as long as the target gap: '
-                               f'this node\'s executor stalled; short: only the target topic was held up)')
+                               f'the arm side or the command cycle stalled; short: the targets were held up, '
+                               f'in this node\'s executor or on the topic)')
 
     def on_gripper(self, msg: Float64) -> None:
         """Store the gripper opening, clipped to 0 .. 0.08 m; NaN/inf are rejected."""
