@@ -45,13 +45,15 @@ class PolledSubscription:
         topic: topic name (remappable like any of the node's).
         qos_profile: its QoS; the history depth bounds how many messages wait between takes.
         raw: take CDR bytes instead of message objects (deserialised only where needed).
+        on_error: called with the exception of a take that failed (the node's throttled warning).
     """
 
-    def __init__(self, node, msg_type, topic: str, qos_profile, raw: bool = False):
+    def __init__(self, node, msg_type, topic: str, qos_profile, raw: bool = False, on_error=None):
         self.depth = int(qos_profile.depth)
         self.subscription = node.create_subscription(msg_type, topic, _unused, qos_profile,
                                                      callback_group=_NeverExecuted(), raw=raw)
         self.errors = 0  # takes that raised (a sample that could not be deserialised)
+        self.on_error = on_error
 
     @property
     def topic_name(self) -> str:
@@ -61,15 +63,17 @@ class PolledSubscription:
     def take_all(self) -> list:
         """The messages received since the last call, oldest first (at most 2 x depth: what is
         still waiting after that is taken next time). Never raises: a take that fails (a
-        destroyed node, a sample that does not deserialise) ends the list and counts in
-        `errors`."""
+        destroyed node, a sample that does not deserialise) ends the list, counts in `errors`
+        and goes to `on_error`."""
         sub, out = self.subscription, []
         for _ in range(2 * max(self.depth, 1)):
             try:
                 with sub.handle:
                     got = sub.handle.take_message(sub.msg_type, sub.raw)
-            except Exception:  # noqa: BLE001 - InvalidHandle at shutdown, or a bad sample
+            except Exception as err:  # noqa: BLE001 - InvalidHandle at shutdown, or a bad sample
                 self.errors += 1
+                if self.on_error is not None:
+                    self.on_error(err)
                 break
             if got is None:
                 break

@@ -90,8 +90,9 @@ def test_raw_takes_give_cdr_bytes(nodes):
     assert isinstance(raw, bytes) and deserialize_message(raw, Int32).data == 7
 
 
-def test_a_take_after_the_node_is_destroyed_returns_nothing(nodes):
+def test_a_failed_take_returns_nothing_and_is_reported(nodes):
     reader, _, _ = nodes
-    polled = PolledSubscription(reader, Int32, 'polled_gone', _qos(10))
+    said = []
+    polled = PolledSubscription(reader, Int32, 'polled_gone', _qos(10), on_error=said.append)
     reader.destroy_subscription(polled.subscription)
-    assert polled.take_all() == [] and polled.errors == 1
+    assert polled.take_all() == [] and polled.errors == 1 and len(said) == 1
