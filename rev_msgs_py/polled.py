@@ -45,7 +45,8 @@ class PolledSubscription:
         topic: topic name (remappable like any of the node's).
         qos_profile: its QoS; the history depth bounds how many messages wait between takes.
         raw: take CDR bytes instead of message objects (deserialised only where needed).
-        on_error: called with the exception of a take that failed (the node's throttled warning).
+        on_error: called with the exception of a take that failed (the node's throttled
+            warning), unless the node's context is shut down (a take at shutdown fails: quiet).
     """
 
     def __init__(self, node, msg_type, topic: str, qos_profile, raw: bool = False, on_error=None):
@@ -54,6 +55,7 @@ class PolledSubscription:
                                                      callback_group=_NeverExecuted(), raw=raw)
         self.errors = 0  # takes that raised (a sample that could not be deserialised)
         self.on_error = on_error
+        self._context_ok = node.context.ok
 
     @property
     def topic_name(self) -> str:
@@ -72,7 +74,7 @@ class PolledSubscription:
                     got = sub.handle.take_message(sub.msg_type, sub.raw)
             except Exception as err:  # noqa: BLE001 - InvalidHandle at shutdown, or a bad sample
                 self.errors += 1
-                if self.on_error is not None:
+                if self.on_error is not None and self._context_ok():
                     self.on_error(err)
                 break
             if got is None:

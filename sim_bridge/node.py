@@ -121,7 +121,7 @@ class SimBridgeNode(Node):
         self.pub_clock = self.create_publisher(Clock, c.clock_topic, 10) if c.publish_clock else None
         # taken by the physics tick, which applies them before it steps (rev_msgs_py.polled)
         self.commands = PolledSubscription(self, JointState, c.joint_ctrl_topic, qos.COMMANDS, on_error=lambda err: (
-            self.context.ok() and self._warn('take', f'could not take a joint command: {type(err).__name__}: {err}')))
+            self._warn('take', f'could not take a joint command: {type(err).__name__}: {err}')))
         self.create_service(Trigger, c.reset_service, self._locked(self._on_reset))
         self.rate_timers = {name: self.create_timer(1.0 / getattr(c, name), self._locked(getattr(self, method)))
                             for name, method in RATE_TIMERS.items()}

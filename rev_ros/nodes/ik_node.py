@@ -150,7 +150,7 @@ class IkNode(Node):
         self.create_subscription(Float64, self.cfg.gripper_topic, self.on_gripper, qos.COMMANDS)
         # taken at the start of every command cycle, not by the executor (rev_msgs_py.polled)
         self.joint_states = PolledSubscription(self, JointState, self.cfg.joint_states_topic, qos.STATE, on_error=lambda err: (
-            self.context.ok() and self._warn(f'could not take a joint state: {type(err).__name__}: {err}', key='take')))
+            self._warn(f'could not take a joint state: {type(err).__name__}: {err}', key='take')))
         self.lock = threading.Lock()
         self._watch_target_liveliness()
         if self.cfg.precise_timing:

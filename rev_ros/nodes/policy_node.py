@@ -263,7 +263,7 @@ class PolicyNode(Node):
         cfg = self.cfg
         self.create_subscription(Image, cfg.image_topic, self._on_image, qos.SENSOR_DATA)
         self.joint_states = PolledSubscription(self, JointState, cfg.joint_states_topic, qos.STATE, raw=True,
-                                               on_error=lambda err: self.context.ok() and self._warn(
+                                               on_error=lambda err: self._warn(
                                                    f'could not take a joint state: {err}', key='joint_take'))
         self.create_timer(JOINT_STATE_PERIOD_S, self._on_joint_timer)
         self.create_subscription(PointStamped, cfg.referring_point_topic, self._locked(self._on_point), qos.COMMANDS)
