@@ -95,7 +95,8 @@ def test_bag_from_another_robot_is_rejected(tmp_path):
 def test_missing_topics_are_named(tmp_path):
     joints = [bm.joint_state(1.0, layout.JOINT_STATE_NAMES, np.zeros(7))]
     bag = write_custom(tmp_path / 'noimg', joints, [], topics={layout.JOINT_STATES: layout.JOINT_STATE_TYPE})
-    with pytest.raises(MissingTopicError, match=f'bag {bag}: has no /camera/color/image_raw'):
+    with pytest.raises(MissingTopicError, match=f"bag {bag}: matches no bag profile; closest 'rev' lacks color "
+                                                r"\(/camera/color/image_raw \|"):
         read_episode(bag)
     bag2 = write_custom(tmp_path / 'empty', joints, [])
     with pytest.raises(MissingTopicError, match='has no /camera/color/image_raw messages'):

@@ -118,7 +118,13 @@ def test_commanded_labels_are_the_recorded_targets(kin):
     assert demo.gripper[-1] == 1.0
     measured = demonstration_from_episode(log, kin)
     assert not np.allclose(measured.tcp[:, :3], demo.tcp[:, :3])  # FK of the joints is another path
-    with pytest.raises(ValueError, match='target_pose'):
-        demonstration_from_episode(synthetic_log(), kin, labels='commanded')
+    no_targets = synthetic_log()  # then the labels are FK of the joint commands
+    from_cmd = demonstration_from_episode(no_targets, kin, labels='commanded')
+    np.testing.assert_allclose(from_cmd.times, no_targets.cmd_times - no_targets.joint_times[0])
+    np.testing.assert_allclose(from_cmd.tcp[:, :3], [kin.fk(c[:6]).position for c in no_targets.cmd], atol=1e-12)
+    np.testing.assert_array_equal(from_cmd.gripper, (no_targets.cmd[:, 6] < 0.04).astype(float))
+    no_targets.cmd_times, no_targets.cmd = np.zeros(0), np.zeros((0, 7))
+    with pytest.raises(ValueError, match='joint commands .* or the /rev/target_pose stream'):
+        demonstration_from_episode(no_targets, kin, labels='commanded')
     with pytest.raises(ValueError, match='labels'):
         demonstration_from_episode(log, kin, labels='planned')

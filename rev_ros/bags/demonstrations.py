@@ -75,9 +75,9 @@ def demonstration_from_episode(log: EpisodeLog, kin, closed_fraction: float = CL
         kin: a `PiperKinematics` (anything with fk(q6) -> Pose).
         closed_fraction: gripper closed below this fraction of the 0.08 m full opening.
         labels: 'measured' (tcp = FK of the joint states) or 'commanded' (tcp = the recorded
-            /rev/target_pose targets, gripper held from the commands at their stamps; the servo
-            makes the measured path lag these by 2-5 cm, so a policy that learns the measured
-            path and commands it lags twice). 'commanded' needs a bag with targets.
+            /rev/target_pose targets, else FK of the recorded joint commands; gripper held from
+            the commands at their stamps). The servo makes the measured path lag the commands,
+            so a policy that learns the measured path and commands it lags twice.
 
     Returns:
         Demonstration with times (T,) s from 0, tcp (T, 7), gripper (T,) binary, image_times
@@ -108,7 +108,7 @@ def demonstration_from_episode(log: EpisodeLog, kin, closed_fraction: float = CL
         raise ValueError(f'no camera frame between the first and last joint sample ({t0:.3f}..{t1:.3f} s)')
     depth, k, base_T_camera = _depth_of(log, in_span)
     if labels == 'commanded':
-        times, tcp, gripper = _commanded(log, closed_fraction)
+        times, tcp, gripper = _commanded(log, closed_fraction, kin)
     else:
         times, tcp, gripper = jt[keep], tcp_poses(kin, np.asarray(log.q)[keep]), binary_gripper(log, closed_fraction)[keep]
     return Demonstration(times=times - t0, tcp=tcp, gripper=gripper,
@@ -134,17 +134,25 @@ def privileged_states(log: EpisodeLog, times: np.ndarray) -> np.ndarray | None:
     return np.concatenate([poses, np.broadcast_to(goal, (len(poses), 3))], axis=1)
 
 
-def _commanded(log: EpisodeLog, closed_fraction: float) -> tuple:
-    """(times (S,), tcp (S, 7), gripper (S,)) of the recorded targets (repeated stamps dropped)."""
-    if log.targets is None or len(log.targets) < 2:
-        raise ValueError('commanded labels need the /rev/target_pose stream; this bag has no targets '
-                         '(re-record it, or train with labels: measured)')
-    tt = np.asarray(log.target_times, np.float64)
+def _commanded(log: EpisodeLog, closed_fraction: float, kin) -> tuple:
+    """(times (S,), tcp (S, 7), gripper (S,)) of the commanded motion: the recorded tcp targets when
+    the bag has them, else forward kinematics of the recorded joint commands (the leader arm in
+    teleoperation, or whatever drove joint_ctrl_single); repeated stamps dropped."""
+    from_joints = log.targets is None or len(log.targets) < 2
+    if not from_joints:
+        tt, values = np.asarray(log.target_times, np.float64), np.asarray(log.targets, np.float64)
+    elif len(log.cmd_times) >= 2:
+        tt, values = np.asarray(log.cmd_times, np.float64), np.asarray(log.cmd, np.float64)
+    else:
+        raise ValueError('commanded labels need joint commands (joint_ctrl_single, or the leader arm) or '
+                         'the /rev/target_pose stream; this bag has neither (train with labels: measured)')
     keep = np.concatenate([[True], np.diff(tt) > 0])
-    tt, targets = tt[keep], np.asarray(log.targets, np.float64)[keep]
-    if not np.all(np.diff(tt) > 0) or not np.all(np.isfinite(targets)):
-        raise ValueError('target stamps must increase and targets be finite')
-    tcp = targets.copy()
+    tt, values = tt[keep], values[keep]
+    if not np.all(np.diff(tt) > 0) or not np.all(np.isfinite(values)):
+        raise ValueError('command stamps must increase and commands be finite')
+    if from_joints:
+        return tt, tcp_poses(kin, values[:, :6]), binary_gripper(log, closed_fraction, at=tt)
+    tcp = values.copy()
     tcp[:, 3:] /= np.linalg.norm(tcp[:, 3:], axis=1, keepdims=True)
     tcp[:, 3:] = continuous_quaternions(tcp[:, 3:])
     return tt, tcp, binary_gripper(log, closed_fraction, at=tt)
@@ -183,11 +191,13 @@ def _skip_reason(log: EpisodeLog, task: str | None, include_failed: bool) -> str
 
 
 def demonstrations_from_bags(directory, task: str | None = None, include_failed: bool = False,
-                             warn=print, kin=None, recover: bool = False, labels: str = 'measured') -> tuple:
-    """Load every bag under `directory` and convert the usable ones.
+                             warn=print, kin=None, recover: bool = False, labels: str = 'measured',
+                             profile=None, rule=None, report=None) -> tuple:
+    """Load every bag under `directory`, split session bags into episodes, convert the usable ones.
 
-    Unreadable bags, episodes of another task, failed episodes (unless include_failed) and
-    episodes too short to convert are skipped with a warning naming the bag.
+    A bag is used whole or not at all: an unreadable bag, one that matches no bag profile, or one
+    with an episode that cannot be converted is skipped with one warning line naming it.
+    Episodes of another task and failed episodes (unless include_failed) are left out.
 
     Args:
         directory: folder of bag directories.
@@ -195,24 +205,30 @@ def demonstrations_from_bags(directory, task: str | None = None, include_failed:
         include_failed: keep episodes whose metadata says success = false.
         warn: callable receiving one warning line per skipped bag.
         kin: PiperKinematics to share (built when None).
-        recover: passed to `read_episode` (index bags without metadata, salvage unclosed MCAP).
+        recover: passed to `read_episodes` (index bags without metadata, salvage unclosed MCAP).
         labels: 'measured' or 'commanded' (see `demonstration_from_episode`).
+        profile: bag profile (name, path or BagProfile); None matches each bag to a shipped one.
+        rule: `SplitRule` for session bags (None: split at episode markers only).
+        report: callable receiving the line saying where a bag was cut (default: `warn`).
 
     Returns:
-        (demos: list[Demonstration], used: list[str] bag paths, skipped: dict bag path -> reason).
+        (demos: list[Demonstration], used: list[str] bag paths (a split bag once per episode),
+        skipped: dict bag path -> reason).
     """
-    from rev_ros.bags import BagError, find_bags, read_episode
+    from rev_ros.bags import BagError, find_bags
+    from rev_ros.bags.read import read_episodes
     if kin is None:
         from rev_ros.arm.kinematics import PiperKinematics
         kin = PiperKinematics()
     demos, used, skipped = [], [], {}
     for bag in find_bags(directory):
         try:
-            log = read_episode(bag, recover=recover)
-            reason = _skip_reason(log, task, include_failed)
-            if reason is None:
-                demos.append(demonstration_from_episode(log, kin, labels=labels))
-                used.append(str(bag))
+            logs = read_episodes(bag, recover=recover, profile=profile, rule=rule, report=report or warn)
+            if not logs:
+                raise ValueError('no episode long enough after splitting')
+            kept = [log for log in logs if _skip_reason(log, task, include_failed) is None]
+            reason = None if kept else _skip_reason(logs[0], task, include_failed)
+            converted = [demonstration_from_episode(log, kin, labels=labels) for log in kept]
         except BagError as err:
             reason = err.reason
         except ValueError as err:
@@ -220,4 +236,7 @@ def demonstrations_from_bags(directory, task: str | None = None, include_failed:
         if reason is not None:
             skipped[str(bag)] = reason
             warn(f'warning: skipping bag {bag}: {reason}')
+            continue
+        demos += converted
+        used += [str(bag)] * len(converted)
     return demos, used, skipped

@@ -164,3 +164,22 @@ def decode_depth(msg) -> np.ndarray:
     rows = _rows(msg, msg.width * dtype.itemsize)
     depth = np.ascontiguousarray(rows).view(dtype).reshape(msg.height, msg.width).astype(np.float32)
     return depth * 1e-3 if msg.encoding == '16UC1' else depth
+
+
+def decode_compressed(msg) -> np.ndarray:
+    """(H, W, 3) uint8 RGB from a sensor_msgs/CompressedImage (jpeg or png, as image_transport's
+    compressed plugin writes it: the encoded pixels are BGR, or grey).
+
+    Raises:
+        ValueError: the data does not decode as an image.
+    """
+    import cv2
+    data = np.frombuffer(bytes(msg.data) if not isinstance(msg.data, np.ndarray) else msg.data, np.uint8)
+    img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if data.size else None
+    if img is None:
+        raise ValueError(f'compressed image ({msg.format or "no format"}) does not decode')
+    if img.dtype != np.uint8:
+        raise ValueError(f'compressed colour image has {img.dtype} pixels, expected 8-bit')
+    if img.ndim == 2:
+        return np.repeat(img[..., None], 3, axis=2)
+    return np.ascontiguousarray(img[..., 2::-1])

@@ -1,4 +1,4 @@
-"""Read episode bags back into `EpisodeLog`s, with clear errors for bags that cannot be used."""
+"""Read bags back into `EpisodeLog`s through a bag profile, with clear errors for bags that cannot be used."""
 import fnmatch
 import json
 import logging
@@ -10,13 +10,18 @@ import numpy as np
 import yaml
 from rosbags.rosbag2 import Reader
 
-from rev_ros.bags import layout, messages
-from rev_ros.bags.errors import BadMessageError, BagError, CorruptBagError, MissingTopicError, WrongRobotError
+from rev_ros.bags import layout, messages, profiles, streams
+from rev_ros.bags.camera import camera_model
+from rev_ros.bags.errors import BagError, CorruptBagError, MissingTopicError
 from rev_ros.bags.mcap_recovery import scan_mcap
-from rev_ros.rollout.episode_log import CameraModel, EpisodeLog
+from rev_ros.bags.profiles import BagProfile
+from rev_ros.bags.split import SplitRule, split_log
+from rev_ros.rollout.episode_log import EpisodeLog
 
 STORAGE_PATTERNS = ('*.db3', '*.mcap')
 KEY_SKIPPED = 'skipped_messages'  # metadata entry: {topic: count} of malformed messages left out
+KEY_PROFILE = 'bag_profile'  # metadata entry: the name of the profile the bag was read with
+KEY_EXTRINSICS = 'extrinsics'  # metadata entry: where the camera pose came from ('' = nowhere)
 _log = logging.getLogger(__name__)
 
 
@@ -104,34 +109,73 @@ def _describe(err: Exception) -> str:
     return text
 
 
-def _load_raw(bag_dir: Path, recover: bool) -> tuple:
-    """(custom_data, topics present, [(topic, msgtype, cdr bytes)]) of the layout's topics."""
+def _connections(reader) -> dict:
+    return {c.topic: c.msgtype for c in reader.connections}
+
+
+def _choose_profile(bag_dir: Path, bag_topics: dict, profile, marker_topic=None) -> BagProfile:
+    """The given profile (when it covers the required streams) or the best shipped match, with
+    `marker_topic` as its episode-marker stream when given."""
+    if profile is not None:
+        lacks = profile.missing(bag_topics)
+        if lacks:
+            raise MissingTopicError(bag_dir, f'lacks {"; ".join(lacks)} of bag profile {profile.name!r}')
+    else:
+        profile, missing = profiles.match_profile(bag_topics)
+        if profile is None:
+            raise MissingTopicError(bag_dir, profiles.no_match_line(bag_topics, missing))
+    return profile.with_marker(marker_topic) if marker_topic else profile
+
+
+def _load_raw(bag_dir: Path, recover: bool, profile, marker_topic=None) -> tuple:
+    """(custom_data, profile, {stream: Source}, [(stream, cdr bytes, log time ns)]) of a bag."""
     try:
         reader = _open_reader(bag_dir, recover)
     except CorruptBagError as err:
         mcaps = sorted(bag_dir.glob('*.mcap'))
         if not (recover and mcaps) or 'metadata.yaml is not text' in err.reason:
             raise
-        return _salvage_mcap(bag_dir, mcaps[0])
+        return _salvage_mcap(bag_dir, mcaps[0], profile, marker_topic)
     try:
+        bag_topics = _connections(reader)
+        chosen = _choose_profile(bag_dir, bag_topics, profile, marker_topic)
+        sources = chosen.resolve(bag_topics)
+        by_topic = {s.topic: stream for stream, s in sources.items()}
         custom = _custom_data(reader)
-        wanted = [c for c in reader.connections if c.topic in layout.TOPIC_TYPES]
-        records = [(c.topic, c.msgtype, raw) for c, _t, raw in reader.messages(connections=wanted)]
+        wanted = [c for c in reader.connections if by_topic.get(c.topic) and c.msgtype == sources[by_topic[c.topic]].type]
+        records = [(by_topic[c.topic], raw, t) for c, t, raw in reader.messages(connections=wanted)]
+    except BagError:
+        raise
     except Exception as err:
         raise CorruptBagError(bag_dir, f'cannot read messages: {_describe(err)}') from err
     finally:
         reader.close()
-    return custom, {c.topic for c in wanted}, records
+    return custom, chosen, sources, records
 
 
-def _salvage_mcap(bag_dir: Path, path: Path) -> tuple:
+def bag_topics(bag_dir, recover: bool = False) -> dict:
+    """{topic: message type} of a bag (its connections), for profile matching and reports."""
+    bag_dir = Path(bag_dir)
+    reader = _open_reader(bag_dir, recover)
+    try:
+        return _connections(reader)
+    finally:
+        reader.close()
+
+
+def _salvage_mcap(bag_dir: Path, path: Path, profile, marker_topic=None) -> tuple:
     """The complete chunks of an unclosed .mcap, with the custom_data of a stale metadata.yaml."""
     try:
         found = scan_mcap(path)
     except (OSError, ValueError) as err:
         raise CorruptBagError(bag_dir, f'cannot salvage {path.name}: {err}') from err
-    records = [(topic, msgtype, raw) for topic, msgtype, _t, raw in found if topic in layout.TOPIC_TYPES]
-    return _metadata_yaml_custom(bag_dir), {r[0] for r in records}, records
+    topics = {topic: msgtype for topic, msgtype, _t, _raw in found}
+    chosen = _choose_profile(bag_dir, topics, profile, marker_topic)
+    sources = chosen.resolve(topics)
+    by_topic = {s.topic: stream for stream, s in sources.items()}
+    records = [(by_topic[topic], raw, t) for topic, msgtype, t, raw in found
+               if topic in by_topic and msgtype == sources[by_topic[topic]].type]
+    return _metadata_yaml_custom(bag_dir), chosen, sources, records
 
 
 def _metadata_yaml_custom(bag_dir: Path) -> dict:
@@ -142,233 +186,145 @@ def _metadata_yaml_custom(bag_dir: Path) -> dict:
         return {}
 
 
-def _deserialize(bag_dir: Path, present: set, records: list, skipped: dict) -> dict:
-    """topic -> list of deserialised messages; checks types and the required topics.
-
-    A message whose bytes do not decode is left out and counted in `skipped` (topic -> count);
-    a topic in which no message decodes makes the bag corrupt.
-    """
-    streams = {topic: [] for topic in layout.TOPIC_TYPES}
+def _deserialize(bag_dir: Path, sources: dict, records: list, skipped: dict) -> tuple:
+    """(stream -> deserialised messages, stream -> log times s); undecodable messages are counted
+    in `skipped` by topic, and a stream in which none decodes makes the bag corrupt."""
+    streams = {s: [] for s in profiles.STREAMS}
+    log_times = {s: [] for s in profiles.STREAMS}
     first_error = {}
-    for topic, msgtype, raw in records:
-        if msgtype != layout.TOPIC_TYPES[topic]:
-            raise BadMessageError(bag_dir, f'{topic} has type {msgtype}, expected {layout.TOPIC_TYPES[topic]}')
+    for stream, raw, t in records:
+        source = sources[stream]
         try:
-            streams[topic].append(messages.deserialize(raw, msgtype))
+            streams[stream].append(messages.deserialize(raw, source.type))
+            log_times[stream].append(t * 1e-9)
         except Exception as err:  # rosbags raises struct / index / value errors on bad CDR
-            skipped[topic] = skipped.get(topic, 0) + 1
-            first_error.setdefault(topic, err)
-    for topic, err in first_error.items():
-        if not streams[topic]:
-            raise CorruptBagError(bag_dir, f'cannot decode any {topic} message: {_describe(err)}') from err
-    for topic in layout.REQUIRED_TOPICS:
-        if not streams[topic]:
-            raise MissingTopicError(bag_dir, f'has no {topic} messages' if topic in present else f'has no {topic}')
-    return streams
+            skipped[source.topic] = skipped.get(source.topic, 0) + 1
+            first_error.setdefault(stream, err)
+    for stream, err in first_error.items():
+        if not streams[stream]:
+            raise CorruptBagError(bag_dir, f'cannot decode any {sources[stream].topic} message: '
+                                  f'{_describe(err)}') from err
+    for stream in profiles.REQUIRED:
+        if not streams[stream]:
+            raise MissingTopicError(bag_dir, f'has no {sources[stream].topic} messages')
+    return streams, log_times
 
 
-def _sorted_by_stamp(msgs: list) -> tuple:
-    times = np.array([messages.stamp_seconds(m) for m in msgs], np.float64)
-    order = np.argsort(times, kind='stable')
-    return times[order], [msgs[i] for i in order]
-
-
-def _joint_problem(msg) -> str:
-    """Why a JointState cannot be used ('' when it can)."""
-    names = list(msg.name)
-    if not set(layout.ARM_JOINTS) <= set(names):
-        return (f'joint names {names} are not the PiPER joints '
-                f'{layout.ARM_JOINTS[0]}..{layout.ARM_JOINTS[-1]}')
-    if len(msg.position) != len(names):
-        return f'{len(names)} names but {len(msg.position)} positions'
-    return ''
-
-
-def _usable(bag_dir: Path, topic: str, msgs: list, problem, skipped: dict, error=BadMessageError) -> list:
-    """The messages `problem(msg)` finds nothing wrong with; the others are counted in `skipped`.
-
-    When every message has a problem the bag is unusable: `error` with the first problem.
-    """
-    good = [m for m in msgs if not problem(m)]
-    if msgs and not good:
-        raise error(bag_dir, f'{topic}: {problem(msgs[0])}')
-    if len(good) < len(msgs):
-        skipped[topic] = skipped.get(topic, 0) + len(msgs) - len(good)
-    return good
-
-
-def _joint_arrays(bag_dir: Path, msgs: list, skipped: dict) -> tuple:
-    """(times (T,), q (T, 6), qd (T, 6), gripper (T,)) from JointState messages, by name.
-
-    Malformed messages (wrong names, names and positions of different lengths) are skipped and
-    counted in `skipped`; when all are malformed: WrongRobotError / BadMessageError.
-    """
-    error = WrongRobotError if msgs and 'are not the PiPER' in _joint_problem(msgs[0]) else BadMessageError
-    msgs = _usable(bag_dir, layout.JOINT_STATES, msgs, _joint_problem, skipped, error)
-    times, msgs = _sorted_by_stamp(msgs)
-    q, qd, grip = np.zeros((len(msgs), 6)), np.zeros((len(msgs), 6)), np.zeros(len(msgs))
-    for i, msg in enumerate(msgs):
-        names = list(msg.name)
-        index = {n: k for k, n in enumerate(names)}
-        arm = [index[n] for n in layout.ARM_JOINTS]
-        q[i] = msg.position[arm]
-        if len(msg.velocity) == len(names):
-            qd[i] = msg.velocity[arm]
-        grip[i] = _gripper_opening(msg.position, index)
-    return times, q, qd, grip
-
-
-def _gripper_opening(position, index: dict) -> float:
-    """Total opening in m: the `gripper` entry, else the two finger joints together."""
-    if layout.GRIPPER_JOINT in index:
-        return float(position[index[layout.GRIPPER_JOINT]])
-    if all(f in index for f in layout.FINGER_JOINTS):
-        return float(sum(abs(position[index[f]]) for f in layout.FINGER_JOINTS))
-    return float('nan')
-
-
-def _command_problem(msg) -> str:
-    return '' if len(msg.position) >= 7 else f'{len(msg.position)} positions, expected 7'
-
-
-def _command_arrays(bag_dir: Path, msgs: list, skipped: dict) -> tuple:
-    """(times (C,), cmd (C, 7)) from joint_ctrl_single messages (short ones skipped and counted)."""
-    msgs = _usable(bag_dir, layout.JOINT_CTRL_SINGLE, msgs, _command_problem, skipped)
-    if not msgs:
-        return np.zeros(0), np.zeros((0, 7))
-    times, msgs = _sorted_by_stamp(msgs)
-    return times, np.stack([np.asarray(m.position[:7], np.float64) for m in msgs])
-
-
-def _pose_arrays(bag_dir: Path, topic: str, msgs: list, skipped: dict) -> tuple:
-    """(times (S,), poses (S, 7)) from a PoseStamped stream, or (None, None) without any.
-
-    Poses with a non-finite value or a quaternion far from unit length are skipped and counted."""
-    if not msgs:
-        return None, None
-
-    def problem(msg):
-        pose = messages.pose7(msg)
-        if not np.all(np.isfinite(pose)):
-            return 'non-finite pose'
-        return '' if abs(np.linalg.norm(pose[3:]) - 1.0) < 1e-3 else 'pose quaternion is not unit length'
-    msgs = _usable(bag_dir, topic, msgs, problem, skipped)
-    times, msgs = _sorted_by_stamp(msgs)
-    return times, np.stack([messages.pose7(m) for m in msgs])
-
-
-def _decoded(decode, msg):
-    """(frame, '') or (None, reason)."""
-    try:
-        return decode(msg), ''
-    except ValueError as err:
-        return None, str(err)
-
-
-def _image_stack(bag_dir: Path, topic: str, msgs: list, decode, skipped: dict) -> tuple:
-    """(times (K,), frames (K, H, W[, 3])): frames that do not decode, or whose size is not the
-    most common one, are skipped and counted; none left -> BadMessageError."""
-    times, msgs = _sorted_by_stamp(msgs)
-    decoded = [_decoded(decode, m) for m in msgs]
-    shapes = [f.shape for f, _ in decoded if f is not None and f.size]
-    if not shapes:
-        reason = next((r for _, r in decoded if r), 'every frame is empty')
-        raise BadMessageError(bag_dir, f'{topic}: {reason}')
-    shape = max(set(shapes), key=shapes.count)
-    keep = [i for i, (f, _) in enumerate(decoded) if f is not None and f.shape == shape]
-    if len(keep) < len(msgs):
-        skipped[topic] = skipped.get(topic, 0) + len(msgs) - len(keep)
-    return times[keep], np.stack([decoded[i][0] for i in keep])
-
-
-def _camera_model(streams: dict, custom: dict) -> CameraModel | None:
-    infos = streams[layout.COLOR_CAMERA_INFO]
-    if not infos:
-        return None
-    info = infos[0]
-    extr = json.loads(custom[layout.KEY_CAMERA]) if layout.KEY_CAMERA in custom else None
-    if extr is not None:
-        base_T_camera = np.asarray(extr['base_T_camera'], np.float64)
-    elif streams[layout.TF_STATIC]:
-        base_T_camera = _tf_matrix(streams[layout.TF_STATIC][0].transforms[0].transform)
-    else:
-        base_T_camera = np.full((4, 4), np.nan)  # extrinsics were not recorded
-    return CameraModel(width=int(info.width), height=int(info.height),
-                       k=np.asarray(info.k, np.float64).reshape(3, 3), base_T_camera=base_T_camera,
-                       frame_id=info.header.frame_id or CameraModel.frame_id)
-
-
-def _tf_matrix(transform) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-    r = transform.rotation
-    m = np.eye(4)
-    m[:3, :3] = Rotation.from_quat([r.x, r.y, r.z, r.w]).as_matrix()
-    m[:3, 3] = [transform.translation.x, transform.translation.y, transform.translation.z]
-    return m
+def _color_decoder(source):
+    return messages.decode_compressed if source.type == profiles.COMPRESSED_IMAGE_TYPE else messages.decode_color
 
 
 def _custom_data(reader: Reader) -> dict:
     return dict(getattr(reader.storage, 'metadata').custom or {})
 
 
-def read_episode(bag_dir, recover: bool = False) -> EpisodeLog:
-    """Read one episode bag.
+def read_session(bag_dir, recover: bool = False, profile=None, marker_topic: str | None = None) -> tuple:
+    """(EpisodeLog of the whole bag, marker (times, values) or None, the profile used).
+
+    See `read_episode` for the arguments and errors; `marker_topic` replaces the profile's."""
+    bag_dir = Path(bag_dir)
+    if isinstance(profile, (str, Path)):
+        profile = profiles.load_profile(profile)
+    custom, chosen, sources, records = _load_raw(bag_dir, recover, profile, marker_topic)
+    skipped = {}
+    s, log_times = _deserialize(bag_dir, sources, records, skipped)
+    topic = {stream: src.topic for stream, src in sources.items()}
+    jt, q, qd, grip = streams.joint_arrays(bag_dir, topic[profiles.JOINT_STATES], s[profiles.JOINT_STATES],
+                                           skipped, chosen.joint_names)
+    ct, cmd = streams.command_arrays(bag_dir, topic.get(profiles.JOINT_COMMANDS), s[profiles.JOINT_COMMANDS],
+                                     skipped)
+    tt, targets = streams.pose_arrays(bag_dir, topic.get(profiles.TARGETS), s[profiles.TARGETS], skipped)
+    ot, objects = streams.pose_arrays(bag_dir, topic.get(profiles.OBJECT_POSE), s[profiles.OBJECT_POSE], skipped)
+    color = topic[profiles.COLOR]
+    it, rgb = streams.image_stack(bag_dir, color, s[profiles.COLOR], _color_decoder(sources[profiles.COLOR]),
+                                  skipped)
+    depth = None
+    if s[profiles.DEPTH]:
+        dt, depth = streams.image_stack(bag_dir, topic[profiles.DEPTH], s[profiles.DEPTH], messages.decode_depth,
+                                        skipped)
+        if len(dt) != len(it) or not np.array_equal(dt, it) or depth.shape[1:] != rgb.shape[1:3]:
+            common, ic, idp = np.intersect1d(it, dt, return_indices=True)  # keep the frames both have
+            if len(common) and depth.shape[1:] == rgb.shape[1:3]:
+                it, rgb, depth = common, rgb[ic], depth[idp]
+            else:
+                skipped[topic[profiles.DEPTH]] = len(dt)
+                depth = None
+    try:
+        metadata = json.loads(custom.get(layout.KEY_EPISODE, '{}'))
+        color_frame = s[profiles.COLOR][0].header.frame_id
+        camera, extrinsics = camera_model(s[profiles.CAMERA_INFO], s[profiles.TF_STATIC], custom, chosen.base_frame,
+                                          chosen.calibration, color_frame)
+    except (ValueError, KeyError, TypeError) as err:
+        raise CorruptBagError(bag_dir, f'bad custom_data entry or calibration: {err}') from err
+    if skipped:
+        metadata = {**metadata, KEY_SKIPPED: dict(skipped)} if isinstance(metadata, dict) else metadata
+        _log.warning('bag %s: skipped malformed messages %s', bag_dir, skipped)
+    log = EpisodeLog(joint_times=jt, q=q, qd=qd, gripper=grip, cmd_times=ct, cmd=cmd,
+                     image_times=it, rgb=rgb, depth=depth, camera=camera, metadata=metadata,
+                     target_times=tt, targets=targets, object_times=ot, object_poses=objects,
+                     provenance={KEY_PROFILE: chosen.name, KEY_EXTRINSICS: extrinsics})
+    marker = streams.marker_times(s[profiles.MARKER], log_times[profiles.MARKER]) if s[profiles.MARKER] else None
+    return log, marker, chosen
+
+
+def read_episode(bag_dir, recover: bool = False, profile=None) -> EpisodeLog:
+    """Read one bag as one episode.
 
     Args:
         bag_dir: the rosbag2 directory.
         recover: when metadata.yaml is missing, index the storage file itself (the episode
             metadata and camera extrinsics kept in custom_data are then lost); when an .mcap
             was never closed (writer killed), salvage its complete chunks.
+        profile: a BagProfile, a shipped profile's name or a profile YAML path; None picks the
+            shipped profile the bag matches (`rev_ros.bags.profiles.match_profile`).
 
     Returns:
         The EpisodeLog, streams sorted by header stamp (s), joints taken by name. Single
-        malformed joint-state / command messages (or ones whose bytes do not decode) are left
-        out with a logged warning and counted in metadata['skipped_messages'] ({topic: count}).
+        malformed messages (or ones whose bytes do not decode) are left out with a logged
+        warning and counted in metadata['skipped_messages'] ({topic: count});
+        metadata['bag_profile'] names the profile and metadata['extrinsics'] where the camera
+        pose came from ('' when nowhere).
 
     Raises:
         CorruptBagError: missing/garbled metadata or storage file, truncated storage.
-        MissingTopicError: no /joint_states or no /camera/color/image_raw.
-        WrongRobotError: /joint_states lacks joint1..joint6.
+        MissingTopicError: the bag matches no profile (the line names what it lacks), or a
+            required stream has no messages.
+        WrongRobotError: the joint states lack the PiPER's joints.
         BadMessageError: every message of a stream is malformed (inconsistent arrays,
             unsupported image encodings).
     """
-    bag_dir = Path(bag_dir)
-    custom, present, records = _load_raw(bag_dir, recover)
-    skipped = {}
-    streams = _deserialize(bag_dir, present, records, skipped)
-    jt, q, qd, grip = _joint_arrays(bag_dir, streams[layout.JOINT_STATES], skipped)
-    ct, cmd = _command_arrays(bag_dir, streams[layout.JOINT_CTRL_SINGLE], skipped)
-    tt, targets = _pose_arrays(bag_dir, layout.TARGET_POSE, streams[layout.TARGET_POSE], skipped)
-    ot, objects = _pose_arrays(bag_dir, layout.OBJECT_POSE, streams[layout.OBJECT_POSE], skipped)
-    it, rgb = _image_stack(bag_dir, layout.COLOR_IMAGE, streams[layout.COLOR_IMAGE], messages.decode_color,
-                           skipped)
-    depth = None
-    if streams[layout.DEPTH_IMAGE]:
-        dt, depth = _image_stack(bag_dir, layout.DEPTH_IMAGE, streams[layout.DEPTH_IMAGE],
-                                 messages.decode_depth, skipped)
-        if {layout.COLOR_IMAGE, layout.DEPTH_IMAGE} & set(skipped):  # keep the pairs both have
-            common, ic, idp = np.intersect1d(it, dt, return_indices=True)
-            it, rgb, depth = common, rgb[ic], depth[idp]
-    try:
-        metadata = json.loads(custom.get(layout.KEY_EPISODE, '{}'))
-        camera = _camera_model(streams, custom)
-    except (ValueError, KeyError, TypeError) as err:
-        raise CorruptBagError(bag_dir, f'bad custom_data entry: {err}') from err
-    if skipped:
-        metadata = {**metadata, KEY_SKIPPED: dict(skipped)} if isinstance(metadata, dict) else metadata
-        _log.warning('bag %s: skipped malformed messages %s', bag_dir, skipped)
-    return EpisodeLog(joint_times=jt, q=q, qd=qd, gripper=grip, cmd_times=ct, cmd=cmd,
-                      image_times=it, rgb=rgb, depth=depth, camera=camera, metadata=metadata,
-                      target_times=tt, targets=targets, object_times=ot, object_poses=objects)
+    return read_session(bag_dir, recover, profile)[0]
 
 
-def load_episodes(directory, skip_bad: bool = True, recover: bool = False) -> tuple:
-    """Load every bag at or below `directory`, in sorted path order.
+def read_episodes(bag_dir, recover: bool = False, profile=None, rule: SplitRule | None = None,
+                  report=None) -> list:
+    """The episodes of one bag: the whole bag, or the pieces `rule` cuts a session bag into.
+
+    Args:
+        bag_dir, recover, profile: as `read_episode`.
+        rule: how to split (None: at the profile's episode markers when the bag has them).
+        report: callable receiving one line saying what was cut where (nothing when unsplit).
+
+    Returns:
+        list of EpisodeLog; each piece of a split bag has provenance['segment'] [t0, t1] s.
+    """
+    rule = rule or SplitRule()
+    log, marker, _profile = read_session(bag_dir, recover, profile, rule.marker_topic)
+    pieces, how = split_log(log, marker, rule)
+    if how and report is not None:
+        spans = ', '.join(f'{p.provenance["segment"][0]:.1f}-{p.provenance["segment"][1]:.1f} s' for p in pieces)
+        report(f'bag {bag_dir}: split by {how} into {len(pieces)} episode(s): {spans or "none long enough"}')
+    return pieces
+
+
+def load_episodes(directory, skip_bad: bool = True, recover: bool = False, profile=None,
+                  rule: SplitRule | None = None, report=None) -> tuple:
+    """Load every bag at or below `directory`, in sorted path order, split into episodes.
 
     Args:
         directory: a folder of bag directories (or one bag directory).
         skip_bad: collect the errors of unusable bags and go on; False raises the first.
-        recover: passed to `read_episode`.
+        recover, profile, rule, report: passed to `read_episodes`.
 
     Returns:
         (episodes: list[EpisodeLog], errors: list[BagError]).
@@ -376,7 +332,7 @@ def load_episodes(directory, skip_bad: bool = True, recover: bool = False) -> tu
     episodes, errors = [], []
     for bag in find_bags(directory):
         try:
-            episodes.append(read_episode(bag, recover=recover))
+            episodes.extend(read_episodes(bag, recover=recover, profile=profile, rule=rule, report=report))
         except BagError as err:
             if not skip_bad:
                 raise

@@ -8,7 +8,7 @@ import importlib
 import os
 import sys
 
-SUBCOMMANDS = ('info', 'demo', 'record_demos', 'train', 'eval', 'report', 'bench')
+SUBCOMMANDS = ('info', 'demo', 'record_demos', 'train', 'eval', 'report', 'bench', 'bags')
 
 
 def build_parser() -> argparse.ArgumentParser:

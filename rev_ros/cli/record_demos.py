@@ -24,6 +24,12 @@ def add_parser(sub):
     p.add_argument('--no-depth', action='store_true', help='leave the depth stream out')
     p.add_argument('--no-compress', action='store_true',
                    help='write uncompressed MCAP chunks (default: zstd, ~25x smaller; sqlite3 is never compressed)')
+    p.add_argument('--as-teleop', action='store_true',
+                   help='write the bags as `ros2 bag record` of a teleoperated PiPER records them: vendor joint '
+                        'names, the leader arm on joint_ctrl_single, RealSense topics, /tf_static, no tcp '
+                        'targets and no custom_data (rev_ros.bags.teleop)')
+    p.add_argument('--color-format', choices=('raw', 'png', 'jpeg'), default='png',
+                   help='colour stream of --as-teleop bags: Image (raw) or CompressedImage (default png)')
     p.set_defaults(func=run)
 
 
@@ -57,7 +63,8 @@ class _Rollouts:
 
 
 def record(task: str, episodes: int, out, seed0: int = 0, keep_failed: bool = False, storage: str = 'mcap',
-           camera_rate_hz: float = 30.0, depth: bool = True, compress: bool = True, progress: bool = True) -> dict:
+           camera_rate_hz: float = 30.0, depth: bool = True, compress: bool = True, progress: bool = True,
+           as_teleop: bool = False, color_format: str = 'png') -> dict:
     """Run the expert on `episodes` seeds and write the bags.
 
     Args:
@@ -71,6 +78,8 @@ def record(task: str, episodes: int, out, seed0: int = 0, keep_failed: bool = Fa
         depth: record the depth stream.
         compress: zstd MCAP chunks (ignored for sqlite3).
         progress: show a tqdm bar.
+        as_teleop: write teleoperation-style bags (`rev_ros.bags.teleop`) instead of the project layout.
+        color_format: colour stream of teleoperation bags: 'raw', 'png' or 'jpeg'.
 
     Returns:
         The summary dict also written to out/summary.json.
@@ -78,6 +87,7 @@ def record(task: str, episodes: int, out, seed0: int = 0, keep_failed: bool = Fa
     from tqdm import tqdm
 
     from rev_ros.bags import write_episode
+    from rev_ros.bags.teleop import write_teleop_episode
     out = Path(out)
     seeds = list(range(seed0, seed0 + episodes))
     clash = [bag_name(task, s) for s in seeds if (out / bag_name(task, s)).exists()]
@@ -96,8 +106,12 @@ def record(task: str, episodes: int, out, seed0: int = 0, keep_failed: bool = Fa
                 log = result.log
                 if not depth:
                     log.depth = None
-                bag = write_episode(out / bag_name(task, seed), log, storage=storage,
-                                    compress=compress and storage == 'mcap')
+                if as_teleop:
+                    bag = write_teleop_episode(out / bag_name(task, seed), log, rollouts.servo.ik, color_format,
+                                               storage, compress)
+                else:
+                    bag = write_episode(out / bag_name(task, seed), log, storage=storage,
+                                        compress=compress and storage == 'mcap')
                 kept.append(bag.name)
                 sizes.append(_dir_size_mb(bag))
             walls.append(time.perf_counter() - t0)
@@ -110,6 +124,7 @@ def record(task: str, episodes: int, out, seed0: int = 0, keep_failed: bool = Fa
         'successes': n_ok, 'success_rate': n_ok / max(len(seeds), 1), 'kept_bags': kept,
         'dropped_failed': 0 if keep_failed else len(seeds) - n_ok, 'storage': storage,
         'compressed': compress and storage == 'mcap', 'camera_rate_hz': camera_rate_hz, 'depth': depth,
+        'layout': f'teleop ({color_format} colour)' if as_teleop else 'rev',
         'wall_s': time.perf_counter() - t_start, 'wall_s_per_episode': sum(walls) / max(len(walls), 1),
         'bag_mb_mean': sum(sizes) / len(sizes) if sizes else 0.0}
     (out / SUMMARY_FILE).write_text(json.dumps(summary, indent=2))
@@ -123,7 +138,8 @@ def run(args) -> int:
         return 2
     try:
         s = record(args.task, args.episodes, args.out, args.seed0, args.keep_failed, args.storage,
-                   args.camera_rate, depth=not args.no_depth, compress=not args.no_compress)
+                   args.camera_rate, depth=not args.no_depth, compress=not args.no_compress,
+                   as_teleop=args.as_teleop, color_format=args.color_format)
     except (FileExistsError, FileNotFoundError, ValueError) as err:
         print(f'rev record-demos: {err}')
         return 2

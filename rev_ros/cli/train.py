@@ -40,7 +40,32 @@ def add_parser(sub):
     p.add_argument('--eval-episodes', type=int, default=5, help='episodes per --eval-every evaluation')
     p.add_argument('--recover', action='store_true',
                    help='also use bags without metadata.yaml or with an unclosed .mcap (killed recorder)')
+    add_bag_arguments(p)
     p.set_defaults(func=run)
+
+
+def add_bag_arguments(p) -> None:
+    """The options that say how bags are read: profile and session splitting (train, bags inspect)."""
+    p.add_argument('--bag-profile', default=None, metavar='NAME|FILE',
+                   help='bag profile (config/bags/<NAME>.yaml or a YAML path); default: the shipped '
+                        'profile each bag matches')
+    p.add_argument('--split-topic', default=None, metavar='TOPIC',
+                   help='episode-marker topic (std_msgs/Bool or Empty) that cuts session bags; default: '
+                        "the profile's marker topic")
+    p.add_argument('--split-gripper', action='store_true',
+                   help='cut session bags after each close-open cycle of the gripper')
+    p.add_argument('--split-gap', type=float, default=None, metavar='S',
+                   help='cut session bags where the arm is idle for at least S seconds')
+
+
+def bag_reading(args) -> tuple:
+    """(profile or None, SplitRule) from the options of `add_bag_arguments`; ValueError when bad."""
+    from rev_ros.bags.profiles import load_profile
+    from rev_ros.bags.split import SplitRule
+    if args.split_gap is not None and args.split_gap <= 0:
+        raise ValueError('--split-gap must be > 0 s')
+    profile = load_profile(args.bag_profile) if args.bag_profile else None
+    return profile, SplitRule(gripper_cycle=args.split_gripper, gap_s=args.split_gap, marker_topic=args.split_topic)
 
 
 def build_config(args, task):
@@ -153,8 +178,10 @@ def run(args) -> int:
     try:
         task = load_task(args.task)
         cfg = build_config(args, task)
+        profile, rule = bag_reading(args)
         demos, used, skipped = demonstrations_from_bags(args.bags, args.task, args.include_failed,
-                                                        recover=args.recover, labels=cfg.labels)
+                                                        recover=args.recover, labels=cfg.labels,
+                                                        profile=profile, rule=rule)
     except (FileNotFoundError, ValueError) as err:
         print(f'rev train: {err}')
         return 2
@@ -164,6 +191,7 @@ def run(args) -> int:
     if args.stop_after is not None and not 0 < args.stop_after < cfg.train.steps:
         print(f'rev train: --stop-after {args.stop_after} must be between 0 and the {cfg.train.steps} steps')
         return 2
+    print(f'{len(demos)} demonstration(s) from {len(set(used))} bag(s); {len(skipped)} bag(s) skipped')
     print(f'training {args.task} on {len(demos)} demonstration(s) ({cfg.labels} action labels), '
           f'{cfg.train.steps} steps, seed {cfg.train.seed}')
     t0 = time.perf_counter()

@@ -49,6 +49,8 @@ class EpisodeLog:
         object_times: (O,) s, stamps of the simulator's object poses, or None (simulation only).
         object_poses: (O, 7) object pose x y z qx qy qz qw in base_link, or None; with
             metadata['goal_position'] the privileged state of the DIAGNOSTIC state encoder.
+        provenance: how a bag reader got the episode ('bag_profile', 'extrinsics' source,
+            'segment' [t0, t1] s of a split session bag); empty for a live roll-out.
     """
 
     joint_times: np.ndarray
@@ -66,6 +68,7 @@ class EpisodeLog:
     targets: np.ndarray | None = None
     object_times: np.ndarray | None = None
     object_poses: np.ndarray | None = None
+    provenance: dict = field(default_factory=dict)
 
     @property
     def duration(self) -> float:
