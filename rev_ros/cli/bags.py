@@ -8,7 +8,9 @@ import numpy as np
 
 def add_parser(sub):
     """Register `rev bags` and its sub-commands."""
-    p = sub.add_parser('bags', help='inspect recorded bags, export them as a LeRobotDataset', description=__doc__)
+    import argparse
+    p = sub.add_parser('bags', help='inspect recorded bags, export them as a LeRobotDataset', description=__doc__,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     bsub = p.add_subparsers(dest='bags_command', required=True)
     ins = bsub.add_parser('inspect', help='readiness report per bag; exit 1 when nothing is trainable',
                           description='For each bag under DIR: the bag profile it matches, each stream\'s '
