@@ -158,3 +158,66 @@ def test_bad_bags_are_skipped_whole_and_counted(tmp_path, kin):
     assert any('matches no bag profile' in ln for ln in lines)
     episodes, errors = load_episodes(tmp_path)
     assert len(episodes) == 2 and len(errors) == 2
+
+
+def _rev(*args, timeout=600):  # a guard against hangs on a loaded machine, not a speed check
+    import subprocess
+    import sys
+    proc = subprocess.run([sys.executable, '-m', 'rev_ros.cli.main', *args], capture_output=True, text=True,
+                          timeout=timeout)
+    return proc.returncode, proc.stdout + proc.stderr
+
+
+@pytest.mark.slow
+def test_teleop_recording_trains_with_no_flag(tmp_path, kin):
+    """`rev record-demos --as-teleop` bags hold no targets and no custom_data; re-framed at 640x480
+    JPEG by rosbags' Writer, and as the live topic names, `rev train` takes them with no flag."""
+    from rosbags.rosbag2 import Reader
+    rc, out = _rev('record-demos', '--task', 'lift', '--episodes', '2', '--out', str(tmp_path / 'tele'), '--as-teleop')
+    assert rc == 0, out
+    rc, out = _rev('record-demos', '--task', 'lift', '--episodes', '1', '--out', str(tmp_path / 'own'))
+    assert rc == 0, out
+    bag = tmp_path / 'tele' / 'lift_seed00000'
+    with Reader(bag) as reader:
+        topics = {c.topic for c in reader.connections}
+        info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+        assert not info.get('custom_data')
+        names = next(_first_names(reader))
+    assert '/rev/target_pose' not in topics and '/joint_states_single' in topics
+    assert names == [f'joint{i}' for i in range(7)]
+    # the leader arm's FK reproduces the expert's tcp targets
+    tele = demonstrations_from_bags(bag, labels='commanded', kin=kin)[0][0]
+    own = demonstrations_from_bags(tmp_path / 'own', labels='commanded', kin=kin)[0][0]
+    np.testing.assert_allclose(tele.tcp[:, :3], own.tcp[:, :3], atol=5e-4)
+    np.testing.assert_array_equal(tele.gripper, own.gripper)
+    np.testing.assert_array_equal(tele.images, own.images)  # png is lossless
+    logs = [read_episode(b) for b in sorted((tmp_path / 'tele').glob('lift_seed*'))]
+    write_bag(tmp_path / 'foreign' / 'vendor0', logs[:1], 'vendor', 'jpeg', size=(640, 480))
+    write_bag(tmp_path / 'foreign' / 'live1', logs[1:], 'live')
+    (tmp_path / 'tiny.yaml').write_text(TINY)
+    rc, out = _rev('bags', 'inspect', str(tmp_path / 'foreign'))
+    assert rc == 0 and 'piper_ros_realsense' in out and '640x480 px' in out and '2 trainable episode(s)' in out, out
+    rc, out = _rev('train', '--task', 'lift', '--bags', str(tmp_path / 'foreign'), '--out', str(tmp_path / 'ckpt'),
+                   '--config', str(tmp_path / 'tiny.yaml'), '--steps', '2', '--threads', '1')
+    assert rc == 0 and '2 demonstration(s) from 2 bag(s); 0 bag(s) skipped' in out, out
+    (tmp_path / 'junk' / 'x').mkdir(parents=True)
+    (tmp_path / 'junk' / 'x' / 'metadata.yaml').write_text('not: [a bag')
+    rc, out = _rev('bags', 'inspect', str(tmp_path / 'junk'))
+    assert rc == 1 and 'NOT USABLE' in out and '0 trainable episode(s)' in out
+
+
+def _first_names(reader):
+    from rosbags.typesys import Stores, get_typestore
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    conn = [c for c in reader.connections if c.topic == '/joint_states_single']
+    for c, _t, raw in reader.messages(connections=conn):
+        yield list(ts.deserialize_cdr(raw, c.msgtype).name)
+
+
+TINY = """
+encoder: {image_size: 32, channels: [8, 8], proprio_hidden: 16, feature_dim: 32}
+global_head: {width: 32, layers: 1, heads: 2}
+local_head: {width: 32, layers: 1, heads: 2}
+slot_transformer: {width: 32, layers: 1, heads: 2}
+train: {batch_size: 4, warmup_steps: 1, log_every: 1, checkpoint_every: 1000}
+"""

@@ -142,7 +142,8 @@ def _load_raw(bag_dir: Path, recover: bool, profile, marker_topic=None) -> tuple
         sources = chosen.resolve(bag_topics)
         by_topic = {s.topic: stream for stream, s in sources.items()}
         custom = _custom_data(reader)
-        wanted = [c for c in reader.connections if by_topic.get(c.topic) and c.msgtype == sources[by_topic[c.topic]].type]
+        wanted = [c for c in reader.connections
+                  if by_topic.get(c.topic) and c.msgtype == sources[by_topic[c.topic]].type]
         records = [(by_topic[c.topic], raw, t) for c, t, raw in reader.messages(connections=wanted)]
     except BagError:
         raise

@@ -144,7 +144,8 @@ def split_log(log: EpisodeLog, marker, rule: SplitRule) -> tuple:
         marker: (times, values) of the episode-marker stream, or None.
         rule: which cues to use.
     """
-    stamps = [a for a in (log.joint_times, log.cmd_times, log.image_times, log.target_times) if a is not None and len(a)]
+    streams = (log.joint_times, log.cmd_times, log.image_times, log.target_times)
+    stamps = [a for a in streams if a is not None and len(a)]
     t_begin, t_end = min(float(a.min()) for a in stamps), max(float(a.max()) for a in stamps) + 1e-6
     if rule.markers and marker is not None and len(marker[0]):
         spans, how = marker_spans(*marker, t_end), 'episode markers'

@@ -142,7 +142,8 @@ def write_bag(path, logs, layout='vendor', color='jpeg', size=None, marker=None,
     if layout != 'live':
         base_T_opt = np.asarray(logs[0].camera.base_T_camera, float)
         t0 = min(i[0] for i in items)
-        items.append((t0, '/tf_static', _tf(t0, 'base_link', 'camera_link', base_T_opt @ np.linalg.inv(LINK_T_OPTICAL))))
+        base_T_link = base_T_opt @ np.linalg.inv(LINK_T_OPTICAL)
+        items.append((t0, '/tf_static', _tf(t0, 'base_link', 'camera_link', base_T_link)))
         items.append((t0, '/tf_static', _tf(t0, 'camera_link', frame, LINK_T_OPTICAL)))
     items.sort(key=lambda x: x[0])
     plugin = StoragePlugin.MCAP if storage == 'mcap' else StoragePlugin.SQLITE3
