@@ -63,7 +63,8 @@ class EncoderConfig:
             (DP3-style per-point MLP + max-pool on the depth point cloud, the paper's
             observation) or 'state' (a DIAGNOSTIC with privileged simulator state: the
             object pose; never a bundled product).
-        image_size: side of the square model input, px (camera images are resized to it).
+        image_size: side of the square model input, px (camera images of any size are centre-cropped
+            to a square and resized to it: rev_core.frame_fit).
         channels: output channels of the conv layers; the last one is the keypoint count.
         extra_keypoint_layers: indices of earlier conv layers whose maps also give spatial-softmax
             keypoints (finer grids: layer 0 of a 128 px input is 64 x 64), e.g. [0] for

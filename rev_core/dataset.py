@@ -15,7 +15,8 @@ import torch
 
 from rev_core import actions as A
 from rev_core.config import RevConfig
-from rev_core.encoder import INPUT_KEYS, resize_images
+from rev_core.encoder import INPUT_KEYS
+from rev_core.frame_fit import fit_images
 from rev_core.normalizer import Normalizer
 from rev_core.pointcloud import CloudSettings, DepthFrame, cloud_from_frame
 from rev_core.recipe import apply_recipe
@@ -125,7 +126,7 @@ class TrainingSet:
 
     def _frame_inputs(self, d: Demonstration, frames: np.ndarray, kind: str) -> torch.Tensor:
         if kind == 'rgb':
-            return resize_images(d.images[frames], self.cfg.encoder.image_size)
+            return fit_images(d.images[frames], self.cfg.encoder.image_size)
         if kind == 'points':
             s = CloudSettings.from_encoder(self.cfg.encoder)
             return torch.as_tensor(np.stack([cloud_from_frame(d.depth_frame(j), s, d.images[j]) for j in frames]))

@@ -188,8 +188,9 @@ def cloud_from_frame(frame: DepthFrame, s: CloudSettings, rgb: np.ndarray | None
     idx = keep[downsample(pts[keep], s)]
     cloud = pts[idx]
     if s.use_color:
-        if rgb is None:
-            raise ValueError('use_color needs the colour image')
+        if rgb is None or np.shape(rgb)[:2] != np.shape(frame.depth):
+            raise ValueError(f'use_color needs the colour image aligned with the depth image '
+                             f'{np.shape(frame.depth)}, got {None if rgb is None else np.shape(rgb)[:2]}')
         colour = np.asarray(rgb).reshape(-1, 3)[idx] / 255.0
         cloud = np.concatenate([cloud, colour], axis=1)
     return cloud.astype(np.float32)

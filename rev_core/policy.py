@@ -44,7 +44,7 @@ import torch
 from rev_core import actions as A
 from rev_core.checkpoint import load_model
 from rev_core.diffusion import ddim_sample, initial_noise
-from rev_core.encoder import resize_images
+from rev_core.frame_fit import fit_images
 from rev_core.interpolation import INTERPOLATORS
 from rev_core.local_head import from_residual, to_residual
 from rev_core.masks import gdh_mask, gdh_referring_mask, ldh_mask
@@ -85,7 +85,7 @@ class Observation:
     """What the policy sees at one anchor step.
 
     Args:
-        image: (H, W, 3) uint8 RGB.
+        image: (H, W, 3) uint8 RGB of any size (fitted to the model input by rev_core.frame_fit).
         tcp_pose: (7,) measured pose x y z qx qy qz qw, m.
         gripper: gripper state in 0..1 (1 = closed; thresholded at 0.5).
         depth: the depth image with its intrinsics and base_T_camera (a
@@ -242,8 +242,8 @@ class RevPolicy:
         self._gripper_guard = guard
 
     def warm_up(self, obs: Observation | None = None) -> float:
-        """Trace the networks now (one step with a referring point on `obs`, by default a black
-        image at the origin pose for an 'rgb' checkpoint), so the first real step does not pay
+        """Trace the networks now (steps with and without a new referring point on `obs`, by
+        default a black image at the origin pose for an 'rgb' checkpoint), so no real step pays
         for it; the policy's state and sampler noise are as before. Returns the seconds it took.
         Does nothing without `trace` or, for non-rgb encoders, without `obs`."""
         if not self.trace or (obs is None and self.cfg.encoder.type != 'rgb'):
@@ -255,9 +255,13 @@ class RevPolicy:
                               np.array([0.25, 0.0, 0.25, 0.0, 1.0, 0.0, 0.0]), 0.0)
         saved, noise = self._snapshot(), self.generator.get_state()
         try:
-            self.reset(obs.tcp_pose, obs.gripper)
-            self.set_referring_points([np.asarray(obs.tcp_pose[:3], dtype=float) + [0.0, 0.0, 0.05]])
-            self.step(obs)
+            # twice, as a trace is optimised on its second run; each time a step through a new point
+            # (TPP, the guard's GDH batch of two) and a plain one (the GDH batch of one)
+            for _ in range(2):
+                self.reset(obs.tcp_pose, obs.gripper)
+                self.set_referring_points([np.asarray(obs.tcp_pose[:3], dtype=float) + [0.0, 0.0, 0.05]])
+                self.step(obs)
+                self.step(obs)
         finally:
             self._restore(saved)
             self.generator.set_state(noise)
@@ -427,7 +431,7 @@ class RevPolicy:
                 raise ValueError(f'this DIAGNOSTIC checkpoint observes the simulator state: the Observation '
                                  f'needs state ({enc.state_dim},); it runs in simulation only')
             return self._tensor(obs.state)[None]
-        return resize_images(np.asarray(obs.image)[None], enc.image_size).to(self.device)
+        return fit_images(np.asarray(obs.image)[None], enc.image_size).to(self.device)
 
     def _tensor(self, x) -> torch.Tensor:
         return torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)

@@ -1,6 +1,9 @@
 """Parameters of sim_bridge_node (mirrored 1:1 by config/nodes/sim_bridge.yaml; no rclpy here)."""
 from dataclasses import dataclass
 
+COLOR_COMPRESSIONS = ('', 'jpeg', 'png')
+DEPTH_ENCODINGS = ('32FC1', '16UC1')
+
 
 @dataclass
 class SimBridgeConfig:
@@ -19,8 +22,15 @@ class SimBridgeConfig:
             tcp at 50 Hz).
         camera_hz: rate of the colour / depth images and camera_info, Hz.
         status_hz: rate of /sim/task_status, Hz.
-        camera_width: image width, px.
+        camera_width: image width, px (rendered with the vertical field of view of config/sim.yaml,
+            so a 640 x 480 image holds the square view in its centre 480 x 480; from about that
+            size on, set render_process).
         camera_height: image height, px.
+        color_compression: '' (colour as sensor_msgs/Image only), 'jpeg' or 'png': also as
+            sensor_msgs/CompressedImage on `<color_topic>/compressed`, as image_transport does.
+        depth_encoding: '32FC1' (m) or '16UC1' (mm, 0 = no reading, as a RealSense's aligned depth).
+        render_process: render the camera in a child process with a mirror of the world, so that
+            drawing a large image does not hold up the physics and the joint states.
         publish_depth: publish the depth image.
         publish_clock: publish simulated time on /clock and stamp messages with it.
         warn_throttle_s: minimum seconds between repeated warnings.
@@ -33,7 +43,7 @@ class SimBridgeConfig:
         joint_states_single_topic: vendor-style state output (joint0..joint6).
         end_pose_topic: tcp pose output (geometry_msgs/Pose).
         color_topic: colour image output (rgb8).
-        depth_topic: depth image output (32FC1, m).
+        depth_topic: depth image output (depth_encoding).
         camera_info_topic: intrinsics output.
         task_status_topic: diagnostic status output.
         clock_topic: simulated clock output.
@@ -53,6 +63,9 @@ class SimBridgeConfig:
     status_hz: float = 5.0
     camera_width: int = 128
     camera_height: int = 128
+    color_compression: str = ''
+    depth_encoding: str = '32FC1'
+    render_process: bool = False
     publish_depth: bool = True
     publish_clock: bool = False
     warn_throttle_s: float = 2.0
@@ -74,6 +87,12 @@ class SimBridgeConfig:
         for name in ('physics_hz', 'joint_state_hz', 'camera_hz', 'status_hz'):
             if getattr(self, name) <= 0:
                 raise ValueError(f'{name} must be positive')
+        if self.camera_width < 1 or self.camera_height < 1:
+            raise ValueError('camera_width and camera_height must be >= 1 px')
+        if self.color_compression not in COLOR_COMPRESSIONS:
+            raise ValueError(f'color_compression must be one of {COLOR_COMPRESSIONS}, got {self.color_compression!r}')
+        if self.depth_encoding not in DEPTH_ENCODINGS:
+            raise ValueError(f'depth_encoding must be one of {DEPTH_ENCODINGS}, got {self.depth_encoding!r}')
         if self.end_pose_hz < 0:
             raise ValueError('end_pose_hz must be >= 0 (0 = joint_state_hz)')
         if self.reset_capture_rad <= 0:

@@ -2,14 +2,16 @@
 
 Subscribes  joint_ctrl_single (sensor_msgs/JointState: joint1..joint6 rad + gripper opening m)
 Publishes   /joint_states (joint1..joint6 + 'gripper'), joint_states_single (joint0..joint6),
-            end_pose (geometry_msgs/Pose), /camera/color/image_raw (rgb8), /camera/depth/image_raw
-            (32FC1 m), /camera/color/camera_info, /sim/task_status, /clock (publish_clock)
+            end_pose (geometry_msgs/Pose), /camera/color/image_raw (rgb8; also .../compressed with
+            color_compression), /camera/depth/image_raw (32FC1 m or 16UC1 mm),
+            /camera/color/camera_info, /sim/task_status, /clock (publish_clock)
 Serves      /sim/reset (std_srvs/Trigger): rebuild the world for the current `task` / `seed`
             parameters (changes made with `ros2 param set` take effect here).
 Physics runs in real time: each tick runs the steps that wall time asks for (bounded catch-up).
 The physics ticks and the joint-state publisher run on one thread of their own (TickLoop, not
 executor timers: cheaper per tick); the camera, status, reset and parameters on the executor,
-every access to the world under one lock.
+every access to the world under one lock. With `render_process` the camera is drawn by a child
+process (sim_bridge.render_process), so a large image does not stall the physics.
 """
 import dataclasses
 import sys
@@ -24,20 +26,20 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import CameraInfo, Image, JointState
+from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from rev_msgs_py import qos
 from rev_msgs_py.executors import executor_kind, make_executor
 from rev_msgs_py.params import declare_from_dataclass, watch_parameters
 from rev_msgs_py.polled import PolledSubscription
-from rev_msgs_py.camera_info import intrinsics_to_camera_info
-from rev_msgs_py.image import numpy_to_image
 from rev_msgs_py.joint_state import build_joint_state
 from rev_msgs_py.status import make_status
 from rev_msgs_py.time import seconds_to_stamp
 from rev_msgs_py.stop_watch import STOP_DEADLINE_S, StopRequest, disarm_stop_deadline, enable_stack_dumps
 from sim_bridge.bridge_config import SimBridgeConfig
+from sim_bridge.camera_streams import CameraStreams
+from sim_bridge.render_process import RenderProcess
 from sim_bridge.command import ARM_NAMES, CommandError, check_command
 from sim_bridge.description import DescriptionPublisher
 from sim_bridge.sim_config import load_sim_config
@@ -52,9 +54,9 @@ DRIVER_NAMES = ('joint0', 'joint1', 'joint2', 'joint3', 'joint4', 'joint5', 'joi
 
 # A change of these needs a restart (`ros2 param set` refuses it); the others take effect live:
 # task and seed at the next /sim/reset, rates at once.
-READ_ONLY = ('physics_hz', 'steps_per_tick', 'camera_width', 'camera_height', 'publish_clock', 'base_frame',
-             'camera_frame') + tuple(f.name for f in dataclasses.fields(SimBridgeConfig)
-                                     if f.name.endswith(('_topic', '_service')))
+READ_ONLY = ('physics_hz', 'steps_per_tick', 'camera_width', 'camera_height', 'color_compression', 'depth_encoding',
+             'render_process', 'publish_clock', 'base_frame', 'camera_frame') + tuple(
+                 f.name for f in dataclasses.fields(SimBridgeConfig) if f.name.endswith(('_topic', '_service')))
 RANGES = {'joint_state_hz': (1.0, 1000.0), 'end_pose_hz': (0.0, 1000.0), 'camera_hz': (0.5, 120.0), 'status_hz': (0.1, 100.0),
           'warn_throttle_s': (0.0, 60.0), 'max_catch_up_steps': (1, 10000), 'reset_capture_rad': (1e-4, 3.2)}
 RATE_TIMERS = {'camera_hz': '_publish_camera', 'status_hz': '_publish_status'}  # joint_state_hz: the TickLoop
@@ -75,9 +77,12 @@ class SimBridgeNode(Node):
         self.world_lock = threading.RLock()  # the TickLoop's thread and the executor's
         self.loop = None
         self._last_warn = {}
+        self.renderer = RenderProcess(self.sim) if self.cfg.render_process else None
         self._make_interfaces()
         watch_parameters(self, lambda: self.cfg, self._apply_config, self._check_config)
         self._reset_world(self.cfg.task, self.cfg.seed)
+        if self.renderer is not None:
+            self.renderer.start(self.world.task, self.world.seed)
         self.description = DescriptionPublisher(self, self.world, self.cfg.base_frame, self.cfg.camera_frame)
         self._tf_every = max(1, int(round(self.cfg.joint_state_hz / 50.0)))  # TF at about 50 Hz
         self._state_count = 0
@@ -102,6 +107,8 @@ class SimBridgeNode(Node):
         """Stop the tick loop, then destroy the node."""
         if self.loop is not None:
             self.loop.stop()
+        if self.renderer is not None:
+            self.renderer.close()
         return super().destroy_node()
 
     def _end_pose_every(self) -> int:
@@ -114,16 +121,15 @@ class SimBridgeNode(Node):
         self.pub_joints = self.create_publisher(JointState, c.joint_states_topic, qos.STATE)
         self.pub_single = self.create_publisher(JointState, c.joint_states_single_topic, qos.STATE)
         self.pub_pose = self.create_publisher(Pose, c.end_pose_topic, qos.STATE)
-        self.pub_color = self.create_publisher(Image, c.color_topic, qos.SENSOR_DATA)
-        self.pub_depth = self.create_publisher(Image, c.depth_topic, qos.SENSOR_DATA)
-        self.pub_info = self.create_publisher(CameraInfo, c.camera_info_topic, qos.SENSOR_DATA)
+        self.camera_streams = CameraStreams(self, lambda: self.cfg)
         self.pub_status = self.create_publisher(DiagnosticStatus, c.task_status_topic, qos.LATCHED)
         self.pub_clock = self.create_publisher(Clock, c.clock_topic, 10) if c.publish_clock else None
         # taken by the physics tick, which applies them before it steps (rev_msgs_py.polled)
         self.commands = PolledSubscription(self, JointState, c.joint_ctrl_topic, qos.COMMANDS, on_error=lambda err: (
             self._warn('take', f'could not take a joint command: {type(err).__name__}: {err}')))
         self.create_service(Trigger, c.reset_service, self._locked(self._on_reset))
-        self.rate_timers = {name: self.create_timer(1.0 / getattr(c, name), self._locked(getattr(self, method)))
+        # both take the world's lock themselves (the camera renders outside it with render_process)
+        self.rate_timers = {name: self.create_timer(1.0 / getattr(c, name), getattr(self, method))
                             for name, method in RATE_TIMERS.items()}
 
     # ---- world --------------------------------------------------------------------------------
@@ -209,7 +215,7 @@ class SimBridgeNode(Node):
         for name, method in RATE_TIMERS.items():
             if getattr(cfg, name) != getattr(old, name):
                 self.destroy_timer(self.rate_timers[name])
-                self.rate_timers[name] = self.create_timer(1.0 / getattr(cfg, name), self._locked(getattr(self, method)))
+                self.rate_timers[name] = self.create_timer(1.0 / getattr(cfg, name), getattr(self, method))
 
     # ---- publishers ---------------------------------------------------------------------------
     def _publish_state(self) -> None:
@@ -237,17 +243,29 @@ class SimBridgeNode(Node):
 
     def _publish_camera(self) -> None:
         """Colour, depth and camera_info; no frame is rendered while nobody subscribes any."""
-        want_depth = self.cfg.publish_depth and _wanted(self.pub_depth)
-        if not (_wanted(self.pub_color) or want_depth or _wanted(self.pub_info)):
+        if not self.camera_streams.wanted():
             return
-        rgb, depth = self.world.render()
-        stamp, frame, cam = self._stamp(), self.cfg.camera_frame, self.world.camera
-        self.pub_color.publish(numpy_to_image(rgb, 'rgb8', frame, stamp))
-        if want_depth:
-            self.pub_depth.publish(numpy_to_image(depth, '32FC1', frame, stamp))
-        self.pub_info.publish(intrinsics_to_camera_info(cam.k, cam.width, cam.height, frame, stamp))
+        try:
+            if self.renderer is not None and not self.renderer.running:
+                self.renderer.start(self.world.task, self.world.seed)  # the last one died
+            with self.world_lock:
+                stamp = self._stamp()
+                if self.renderer is None:
+                    rgb, depth = self.world.render()
+                else:
+                    self.renderer.request(self.world)
+            if self.renderer is not None:
+                rgb, depth = self.renderer.result()
+        except RuntimeError as err:
+            self._warn('render', f'camera frame lost: {err}')
+            return
+        self.camera_streams.publish(rgb, depth, self.world.camera, self.cfg.camera_frame, stamp)
 
     def _publish_status(self) -> None:
+        with self.world_lock:
+            self._publish_status_locked()
+
+    def _publish_status_locked(self) -> None:
         ok = self.world.task_success()
         self.success_so_far = self.success_so_far or ok
         st = self.world.state()

@@ -209,3 +209,25 @@ def test_gripper_guard_default_is_the_checkpoints_and_the_node_passes_it_through
     assert gripper_guard_of(PolicyNodeConfig()) == 'checkpoint'
     assert gripper_guard_of(PolicyNodeConfig(gripper_guard=[0, 0])) is None
     assert gripper_guard_of(PolicyNodeConfig(gripper_guard=[4, 1])) == (4, 1)
+
+
+def test_any_camera_size_is_fitted_as_in_training(parts):
+    """A 4:3 frame reaches the encoder as its centre square resized (rev_core.frame_fit), the
+    same tensor the training set builds from that frame; a square one as before."""
+    import dataclasses
+
+    import torch
+
+    from rev_core.dataset import TrainingSet
+    from rev_core.encoder import resize_images
+    pol, demo = _policy(parts)
+    wide = np.random.default_rng(1).integers(0, 256, (48, 64, 3), dtype=np.uint8)
+    obs = _obs(pol, demo)
+    obs.image = wide
+    got = pol._encoder_input(obs).cpu()
+    assert torch.equal(got, resize_images(wide[None, :, 8:56], pol.cfg.encoder.image_size))
+    wide_demo = dataclasses.replace(demo, images=np.repeat(wide[None], len(demo.image_times), axis=0))
+    data = TrainingSet([wide_demo], pol.cfg, normalizer=parts[2])
+    assert torch.equal(data.images[:1], got)
+    obs.image = np.ascontiguousarray(wide[:, 8:56])
+    assert torch.equal(pol._encoder_input(obs).cpu(), got)

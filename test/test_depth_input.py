@@ -98,3 +98,31 @@ def test_unknown_camera_frame_and_wrong_encoding_hold_with_a_reason(ros):
     assert _spin_until([listener, pub], lambda: any(k == 'depth' for k, _ in listener.warnings))
     listener.destroy_node()
     pub.destroy_node()
+
+
+def test_millimetre_depth_at_any_size_with_its_camera_info(ros):
+    """16UC1 mm (a RealSense's aligned depth, 0 = no reading) at 64x48 becomes metres with NaN
+    holes; a depth image of another size than camera_info is refused with a warning."""
+    pose = np.eye(4)
+    listener = Listener({'base_link': np.eye(4), FRAME: pose}, 5.0)
+    pub = rclpy.create_node('depth_pub_mm')
+    info = pub.create_publisher(CameraInfo, topics.COLOR_CAMERA_INFO, qos.SENSOR_DATA)
+    img = pub.create_publisher(Image, topics.DEPTH_IMAGE, qos.SENSOR_DATA)
+    mm = np.full((48, 64), 800, np.uint16)
+    mm[0, :5] = 0
+    k = np.array([[200.0, 0, 31.5], [0, 200.0, 23.5], [0, 0, 1]])
+    size = {'w': 64, 'h': 48}
+
+    def tick():
+        info.publish(intrinsics_to_camera_info(k, size['w'], size['h'], FRAME))
+        img.publish(numpy_to_image(mm, '16UC1', FRAME))
+    pub.create_timer(0.05, tick)
+    assert _spin_until([listener, pub], lambda: listener.depth_input.depth is not None)
+    d = listener.depth_input
+    assert d.depth.dtype == np.float32 and np.isnan(d.depth[0, :5]).all()
+    np.testing.assert_allclose(d.depth[1:], 0.8)
+    assert (d.camera.width, d.camera.height) == (64, 48)
+    size['w'], size['h'] = 32, 24  # camera_info of another camera
+    assert _spin_until([listener, pub], lambda: any('camera_info is 32x24' in t for _, t in listener.warnings))
+    listener.destroy_node()
+    pub.destroy_node()

@@ -1,6 +1,7 @@
-"""image_click_to_point over DDS on the sim bridge's real depth stream: a click (as rqt_image_view
-publishes it) on the cube's pixel gives a referring point on the cube's top surface; a click
-without valid depth gives no point. Plus the deprojection against sim_bridge's camera."""
+"""image_click_to_point over DDS on the sim bridge's real depth stream (the default 128 px 32FC1
+one, and a RealSense-like 640 x 480 16UC1 mm one): a click (as rqt_image_view publishes it) on the
+cube's pixel gives a referring point on the cube's top surface; a click without valid depth gives
+no point. Plus the deprojection against sim_bridge's camera."""
 import subprocess
 import sys
 import time
@@ -13,10 +14,12 @@ from rev_ros.nodes.image_click_to_point import deproject, sim_camera_pose, windo
 CUBE_HALF_M = 0.02  # config/tasks/pick_place.yaml: object_size_m 0.04
 
 
-def _sim_camera():
+def _sim_camera(width=128, height=128):
+    import dataclasses
+
     from sim_bridge.camera import Camera
     from sim_bridge.sim_config import load_sim_config
-    return Camera(load_sim_config().camera)
+    return Camera(dataclasses.replace(load_sim_config().camera, width=width, height=height))
 
 
 def test_deprojection_matches_the_sim_camera():
@@ -33,9 +36,14 @@ def test_window_depth_ignores_holes():
     assert window_depth(depth, 0, 0, 1, 5.0) is None
 
 
+REALSENSE_LIKE = ['-p', 'camera_width:=640', '-p', 'camera_height:=480', '-p', 'depth_encoding:=16UC1',
+                  '-p', 'camera_hz:=5.0', '-p', 'render_process:=true']
+
+
 @pytest.mark.ros
 @pytest.mark.slow
-def test_click_on_the_cube_gives_its_top_surface():
+@pytest.mark.parametrize('size, sim_args', [((128, 128), []), ((640, 480), REALSENSE_LIKE)], ids=['sim', 'realsense'])
+def test_click_on_the_cube_gives_its_top_surface(size, sim_args):
     rclpy = pytest.importorskip('rclpy')
     from diagnostic_msgs.msg import DiagnosticStatus
     from geometry_msgs.msg import Point, PointStamped
@@ -44,7 +52,8 @@ def test_click_on_the_cube_gives_its_top_surface():
     from rev_msgs_py import qos, topics
     from rev_msgs_py.status import status_values
     procs = [subprocess.Popen([sys.executable, '-m', 'sim_bridge.node', '--ros-args', '-p', 'task:=pick_place',
-                               '-p', 'seed:=1000'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True),
+                               '-p', 'seed:=1000', *sim_args],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True),
              subprocess.Popen([sys.executable, '-m', 'rev_ros.nodes.image_click_to_point'],
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)]
     rclpy.init()
@@ -65,7 +74,7 @@ def test_click_on_the_cube_gives_its_top_surface():
         spin_until(lambda: False, 1.0)  # the cube settles, the click node gets depth + camera_info
         cube = np.array([float(v) for v in status['object_position'].split()])
         top = cube + [0.0, 0.0, CUBE_HALF_M]
-        u, v, _ = _sim_camera().project(top)
+        u, v, _ = _sim_camera(*size).project(top)
         for _ in range(40):  # until the click node has depth and camera_info
             click.publish(Point(x=float(round(u)), y=float(round(v)), z=0.0))
             if spin_until(lambda: bool(got), 0.5):
@@ -77,7 +86,7 @@ def test_click_on_the_cube_gives_its_top_surface():
         assert abs(p[2] - top[2]) < 0.01, f'{p} is {abs(p[2] - top[2]) * 100:.1f} cm off the top surface'
         assert np.linalg.norm(p[:2] - top[:2]) < CUBE_HALF_M, f'{p} is not on the cube (top centre {top})'
         count = len(got)
-        click.publish(Point(x=500.0, y=-3.0, z=0.0))  # outside the image: a warning, no point
+        click.publish(Point(x=size[0] + 500.0, y=-3.0, z=0.0))  # outside the image: a warning, no point
         spin_until(lambda: False, 1.0)
         assert len(got) == count
     finally:

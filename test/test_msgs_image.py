@@ -1,4 +1,5 @@
-"""Image <-> numpy: every encoding, padded rows, foreign byte order, and each error path."""
+"""Image <-> numpy: every encoding, padded rows, foreign byte order, and each error path;
+CompressedImage colour (jpeg / png, as compressed_image_transport writes it) and depth in metres."""
 import sys
 
 import numpy as np
@@ -6,7 +7,8 @@ import pytest
 from sensor_msgs.msg import Image
 
 from rev_msgs_py.errors import ImageFormatError, MessageError
-from rev_msgs_py.image import image_to_numpy, numpy_to_image, to_rgb
+from rev_msgs_py.image import (compressed_to_rgb, depth_to_metres, image_to_numpy, numpy_to_image, rgb_to_compressed,
+                               to_rgb)
 
 RNG = np.random.default_rng(0)
 H, W = 5, 7
@@ -133,3 +135,74 @@ def test_out_of_range_integers_are_rejected():
 
 def test_errors_are_value_errors():
     assert issubclass(ImageFormatError, MessageError) and issubclass(MessageError, ValueError)
+
+
+def smooth_rgb(h=48, w=64):
+    """A smooth colour image (jpeg keeps it within a few levels)."""
+    vv, uu = np.mgrid[0:h, 0:w]
+    return np.stack([4 * uu, 5 * vv, 255 - 2 * uu], axis=-1).clip(0, 255).astype(np.uint8)
+
+
+def test_png_round_trip_is_exact_and_channel_order_follows_the_format():
+    import cv2
+    rgb = sample('rgb8')
+    msg = rgb_to_compressed(rgb, 'png', frame_id='cam', stamp=1.5)
+    assert msg.format == 'rgb8; png compressed bgr8' and msg.header.frame_id == 'cam'
+    np.testing.assert_array_equal(compressed_to_rgb(msg.format, msg.data), rgb)
+    bgr_bytes = cv2.imencode('.png', np.ascontiguousarray(rgb[..., ::-1]))[1].tobytes()
+    for fmt in ('bgr8; png compressed bgr8', 'png', 'rgb8; png compressed bgr8'):
+        np.testing.assert_array_equal(compressed_to_rgb(fmt, bgr_bytes), rgb)
+    rgb_bytes = cv2.imencode('.png', rgb)[1].tobytes()  # written in RGB order and labelled so
+    np.testing.assert_array_equal(compressed_to_rgb('rgb8; png compressed rgb8', rgb_bytes), rgb)
+
+
+def test_jpeg_decodes_close_to_the_original():
+    rgb = smooth_rgb()
+    msg = rgb_to_compressed(rgb, 'jpeg')
+    assert msg.format == 'rgb8; jpeg compressed bgr8'
+    out = compressed_to_rgb(msg.format, bytes(msg.data))
+    assert out.shape == rgb.shape and out.dtype == np.uint8
+    assert np.abs(out.astype(int) - rgb).mean() < 2.0
+    assert np.abs(compressed_to_rgb('jpeg', msg.data).astype(int) - rgb).mean() < 2.0
+
+
+def test_mono_and_16_bit_png_become_rgb():
+    import cv2
+    grey = sample('mono8')
+    out = compressed_to_rgb('mono8; png compressed ', cv2.imencode('.png', grey)[1].tobytes())
+    assert out.shape == (H, W, 3) and all(np.array_equal(out[..., c], grey) for c in range(3))
+    deep = (grey.astype(np.uint16) * 257)[..., None].repeat(3, axis=2)
+    out = compressed_to_rgb('bgr16; png compressed bgr16', cv2.imencode('.png', deep)[1].tobytes())
+    np.testing.assert_array_equal(out, np.repeat(grey[..., None], 3, axis=2))
+
+
+@pytest.mark.parametrize('fmt, data, match', [('rgb8; jpeg compressed bgr8', b'', 'no data'),
+                                               ('rgb8; jpeg compressed bgr8', b'not a jpeg', 'could not be decoded'),
+                                               ('16UC1; compressedDepth png', b'\x00' * 20, 'depth transport')])
+def test_undecodable_compressed_images_are_rejected(fmt, data, match):
+    with pytest.raises(ImageFormatError, match=match):
+        compressed_to_rgb(fmt, data)
+
+
+def test_depth_in_millimetres_becomes_metres_with_nan_holes():
+    mm = np.array([[0, 1000], [1234, 65535]], dtype=np.uint16)
+    m = depth_to_metres(image_to_numpy(numpy_to_image(mm, '16UC1')), '16UC1')
+    assert m.dtype == np.float32 and np.isnan(m[0, 0])
+    np.testing.assert_allclose(m[[0, 1, 1], [1, 0, 1]], [1.0, 1.234, 65.535], rtol=1e-6)
+    depth = sample('32FC1')
+    np.testing.assert_array_equal(depth_to_metres(depth, '32FC1'), depth)
+    with pytest.raises(ImageFormatError, match='16UC1'):
+        depth_to_metres(sample('mono8'), 'mono8')
+    with pytest.raises(ImageFormatError):
+        depth_to_metres(sample('rgb8'), '32FC1')
+
+
+def test_millimetres_round_trip_and_invalid_depths_become_zero():
+    from rev_msgs_py.image import metres_to_millimetres
+    m = np.array([[0.8, 1.2341], [np.nan, 70.0], [-1.0, np.inf]], dtype=np.float32)
+    mm = metres_to_millimetres(m)
+    assert mm.dtype == np.uint16
+    np.testing.assert_array_equal(mm, [[800, 1234], [0, 0], [0, 0]])
+    back = depth_to_metres(mm, '16UC1')
+    np.testing.assert_allclose(back[0], [0.8, 1.234], rtol=1e-6)
+    assert np.isnan(back[1:]).all()

@@ -85,6 +85,8 @@ def test_colour_per_point():
     np.testing.assert_allclose(cloud[:, 3:], np.tile([1.0, 0.0, 0.2], (16, 1)), atol=1e-6)
     with pytest.raises(ValueError, match='colour'):
         cloud_from_frame(frame, s)
+    with pytest.raises(ValueError, match='aligned'):  # colour of another size than the depth image
+        cloud_from_frame(frame, s, np.zeros((SIZE, SIZE + 16, 3), np.uint8))
 
 
 def test_farthest_point_sampling_spreads_out():

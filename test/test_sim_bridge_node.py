@@ -202,3 +202,56 @@ def test_params_yaml_mirrors_config():
         params = yaml.safe_load(f)['sim_bridge_node']['ros__parameters']
     assert SimBridgeConfig(**params) == SimBridgeConfig()
     assert set(params) == {f.name for f in dataclasses.fields(SimBridgeConfig)}
+
+
+def test_realsense_like_camera_streams():
+    """640 x 480 colour as rgb8 and png CompressedImage on <topic>/compressed, 16UC1 mm depth and
+    a camera_info of that size, rendered by the child process; the centre square fitted to
+    128 px matches the default square render of the same scene."""
+    from sensor_msgs.msg import CameraInfo, CompressedImage
+
+    from rev_core.frame_fit import fit_images
+    from rev_msgs_py.camera_info import camera_info_to_intrinsics
+    from rev_msgs_py.image import compressed_to_rgb, depth_to_metres, image_to_numpy, to_rgb
+    ns = '/realsense_like'
+    proc = subprocess.Popen(
+        [sys.executable, '-m', 'sim_bridge.node', '--ros-args', '-r', f'__ns:={ns}', '-p', 'task:=pick_place',
+         '-p', 'seed:=4', '-p', 'camera_hz:=5.0', '-p', 'camera_width:=640', '-p', 'camera_height:=480',
+         '-p', 'color_compression:=png', '-p', 'depth_encoding:=16UC1', '-p', 'render_process:=true'],
+        env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('realsense_like_client', context=context)
+    got = {}
+    for msg_type, topic in ((Image, 'camera/color/image_raw'), (CompressedImage, 'camera/color/image_raw/compressed'),
+                            (Image, 'camera/depth/image_raw'), (CameraInfo, 'camera/color/camera_info')):
+        node.create_subscription(msg_type, f'{ns}/{topic}', lambda m, t=topic: got.__setitem__(t, m), qos.SENSOR_DATA)
+    try:
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        end = time.monotonic() + 60.0
+        while len(got) < 4 and time.monotonic() < end and proc.poll() is None:
+            executor.spin_once(timeout_sec=0.05)
+        assert len(got) == 4, f'only {sorted(got)} arrived'
+        compressed = got['camera/color/image_raw/compressed']
+        assert compressed.format == 'rgb8; png compressed bgr8'
+        rgb = compressed_to_rgb(compressed.format, compressed.data)
+        assert rgb.shape == (480, 640, 3)
+        assert to_rgb(got['camera/color/image_raw']).shape == (480, 640, 3)
+        depth_msg = got['camera/depth/image_raw']
+        assert (depth_msg.encoding, depth_msg.width, depth_msg.height) == ('16UC1', 640, 480)
+        depth = depth_to_metres(image_to_numpy(depth_msg), '16UC1')
+        assert 0.5 < np.nanmedian(depth) < 1.2  # the table, about 0.9 m below the camera
+        k, width, height, _ = camera_info_to_intrinsics(got['camera/color/camera_info'])
+        assert (width, height) == (640, 480) and k[0, 2] == 319.5 and k[1, 2] == 239.5
+        square = SimWorld(load_task('pick_place'))
+        square.reset(4)
+        native = square.render()[0].astype(int)
+        square.close()
+        fitted = fit_images(rgb[None], 128)[0].permute(1, 2, 0).numpy().astype(int)
+        assert np.abs(fitted - native).mean() < 3.0, np.abs(fitted - native).mean()
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        stop_processes(proc)
+    assert 'Traceback' not in proc.stdout.read()

@@ -22,8 +22,9 @@ policy_node:
     auto_start: false         # wait in 'ready' for rev/reset or a referring point
     joint_state_timeout_s: 0.5
     arm_jump_m: 0.05
-    camera_width: 128         # images of another size are rejected (0 = any)
-    camera_height: 128
+    camera_width: 0           # 0 = any size (centre-cropped and resized to the model input); else only this width
+    camera_height: 0          # 0 = any size; else only this height
+    image_transport: raw      # raw: Image on image_topic | compressed: CompressedImage on <image_topic>/compressed
     retarget_m: 0.05          # a point moved by at most this keeps its slot k (moving point)
     max_path_points: 16       # a referring_path with more poses is rejected (unread when its size tells)
     min_replan_interval_s: 0.25

@@ -13,7 +13,10 @@ sim_bridge_node:
     camera_hz: 30.0
     status_hz: 5.0
     camera_width: 128
-    camera_height: 128
+    camera_height: 128            # e.g. 640 x 480 as a RealSense (same vertical field of view)
+    color_compression: ""         # "" = Image only; "jpeg" | "png": also CompressedImage on <color_topic>/compressed
+    depth_encoding: "32FC1"       # 32FC1 m | 16UC1 mm (0 = no reading)
+    render_process: false         # true: a child process draws the camera (large images would stall the physics)
     publish_depth: true
     publish_clock: false
     warn_throttle_s: 2.0

@@ -14,6 +14,10 @@ def add_parser(sub):
     p.add_argument('--methods', nargs='*', default=None, help='subset of methods (default: full grid)')
     p.add_argument('--sms-lambda', type=float, default=0.01, help='SmS temperature lambda, m')
     p.add_argument('--ros', action='store_true', help='run every episode through the real nodes over DDS')
+    p.add_argument('--sim-param', action='append', default=[], metavar='NAME:=VALUE',
+                   help='with --ros: a sim_bridge_node parameter, repeatable (e.g. camera_width:=640)')
+    p.add_argument('--policy-param', action='append', default=[], metavar='NAME:=VALUE',
+                   help='with --ros: a policy_node parameter, repeatable (e.g. image_transport:=compressed)')
     p.add_argument('--workers', type=int, default=os.cpu_count() or 1,
                    help='worker processes for the in-process episodes (default: the number of cores)')
     p.add_argument('--dp-checkpoint', default='',

@@ -18,10 +18,12 @@ from rev_ros.nodes.services import call_trigger
 
 
 class DemoObserver(Node):
-    """Records camera frames, tcp positions, anchor plans and statuses; publishes the point."""
+    """Records camera frames (unless `keep_frames` is False: `rev eval --ros` needs none), tcp
+    positions, anchor plans and statuses; publishes the point."""
 
-    def __init__(self, namespace: str = ''):
+    def __init__(self, namespace: str = '', keep_frames: bool = True):
         super().__init__('rev_demo', namespace=namespace)
+        self.keep_frames = keep_frames
         self.frames = []          # (time_s, rgb, tcp_trace_len, anchors, k)
         self.tcp = []             # (time_s, xyz)
         self.anchors = None
@@ -45,7 +47,7 @@ class DemoObserver(Node):
 
     def _on_image(self, msg):
         self.latest_rgb = to_rgb(msg)
-        if self.recording:
+        if self.recording and self.keep_frames:
             k = self.policy_status.get('k', '')
             self.frames.append((self._now(), self.latest_rgb, len(self.tcp), self.anchors,
                                 int(k) if k not in ('', None) else None))

@@ -73,6 +73,8 @@ def evaluate(args) -> int:
     grid = grid_from_args(args, dp_checkpoint is not None)
     if dp_checkpoint is None and any(m in evaluation.DP_METHODS for m, _ in grid):
         raise SystemExit('rev eval: dp_concat needs --dp-checkpoint (train one with `rev train --method dp_concat`)')
+    if not args.ros and (getattr(args, 'sim_param', None) or getattr(args, 'policy_param', None)):
+        raise SystemExit('rev eval: --sim-param and --policy-param need --ros (they are node parameters)')
     workers = max(1, int(getattr(args, 'workers', 1) or 1))
     start, journal = time.perf_counter(), None
     from rev_core.checkpoint import CheckpointError
@@ -80,8 +82,10 @@ def evaluate(args) -> int:
     try:
         RevPolicy.from_checkpoint(checkpoint)  # fail before any progress output
         if args.ros:
-            from rev_ros.evaluation.through_nodes import run_through_nodes
-            outcomes = run_through_nodes(args.task, checkpoint, seeds, grid, dp_checkpoint=dp_checkpoint)
+            from rev_ros.evaluation.through_nodes import node_overrides, run_through_nodes
+            extra = node_overrides(getattr(args, 'sim_param', ()), getattr(args, 'policy_param', ()))
+            outcomes = run_through_nodes(args.task, checkpoint, seeds, grid, dp_checkpoint=dp_checkpoint,
+                                         extra_args=extra)
         else:
             journal = open_journal(args, checkpoint, dp_checkpoint)
             try:

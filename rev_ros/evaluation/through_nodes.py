@@ -31,8 +31,18 @@ def resample(samples, dt: float) -> np.ndarray:
     return np.stack([np.interp(grid, t, xyz[:, j]) for j in range(3)], axis=1)
 
 
-def run_ros_episode(task_name: str, seed: int, checkpoint, method: str, point, timeout_s: float = 60.0):
-    """One episode through the nodes; returns (task_success, tcp_path (T, 3))."""
+def node_overrides(sim_params=(), policy_params=()) -> dict:
+    """{node: ['-p', 'name:=value', ...]} of extra parameters (e.g. a RealSense-like camera)."""
+    def args(params):
+        return [a for p in params for a in ('-p', p)]
+    return {'sim_bridge_node': args(sim_params), 'policy_node': args(policy_params)}
+
+
+def run_ros_episode(task_name: str, seed: int, checkpoint, method: str, point, timeout_s: float = 60.0,
+                    extra_args=None):
+    """One episode through the nodes; returns (task_success, tcp_path (T, 3)).
+
+    `extra_args` ({node: ros args}, see node_overrides) come after the episode's own parameters."""
     import rclpy
     from rev_msgs_py.executors import make_executor
 
@@ -41,9 +51,11 @@ def run_ros_episode(task_name: str, seed: int, checkpoint, method: str, point, t
     from rev_ros.demo.processes import NodeProcesses, ros_env
     ros_args = {'sim_bridge_node': ['-p', f'task:={task_name}', '-p', f'seed:={seed}'], 'ik_node': [],
                 'policy_node': _policy_args(checkpoint, method)}
+    for name, extra in (extra_args or {}).items():
+        ros_args[name] = ros_args[name] + list(extra)
     args = argparse.Namespace(task=task_name, seed=seed, point_delay=0.3, timeout=timeout_s)
-    rclpy.init()
-    observer = DemoObserver()
+    rclpy.init(args=[])  # the command line holds the nodes' NAME:=VALUE overrides, not ROS arguments
+    observer = DemoObserver(keep_frames=False)
     executor = make_executor()
     executor.add_node(observer)
     try:
@@ -59,10 +71,12 @@ def run_ros_episode(task_name: str, seed: int, checkpoint, method: str, point, t
         rclpy.try_shutdown()
 
 
-def run_through_nodes(task_name: str, checkpoint, seeds, grid, progress: bool = True, dp_checkpoint=None):
+def run_through_nodes(task_name: str, checkpoint, seeds, grid, progress: bool = True, dp_checkpoint=None,
+                      extra_args=None):
     """Evaluate (method, setting) pairs on seeds through the nodes; list of EpisodeOutcome.
 
-    dp_concat (and guided, when given) run on `dp_checkpoint` through policy_node's `method`.
+    dp_concat (and guided, when given) run on `dp_checkpoint` through policy_node's `method`;
+    `extra_args` as run_ros_episode.
     """
     from rev_ros.evaluation.settings import SceneSettings
     from sim_bridge.tasks import load_task
@@ -77,7 +91,7 @@ def run_through_nodes(task_name: str, checkpoint, seeds, grid, progress: bool = 
             point = settings.setting(setting, world, seed).point
             name = METHODS[method]['method']
             ckpt = dp_checkpoint if dp_checkpoint and name in ('dp_concat', 'guided') else checkpoint
-            success, path = run_ros_episode(task_name, seed, ckpt, method, point)
+            success, path = run_ros_episode(task_name, seed, ckpt, method, point, extra_args=extra_args)
             dist = None if point is None or not len(path) else float(np.min(np.linalg.norm(path - point, axis=1)))
             reached = dist is None or dist <= EPSILON_M
             failure = None if success and reached else ('point_missed' if success else 'other')  # no object trace here

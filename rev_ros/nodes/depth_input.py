@@ -1,9 +1,11 @@
 """Depth stream of policy_node for `encoder.type: points` checkpoints.
 
-Subscribes `camera/depth/image_raw` (32FC1, m) and `camera/color/camera_info` (relative names,
-remappable). The extrinsics base_T_camera are the transform of camera_info's frame_id among
-the node's known frames (`extra_frames` + `extra_frame_poses`, e.g. camera_color_optical_frame
-with the camera pose), so the node needs no tf listener. The observation gets the latest
+Subscribes `camera/depth/image_raw` (32FC1 m, or 16UC1 mm as a RealSense's
+aligned_depth_to_color/image_raw, 0 = no reading) and `camera/color/camera_info` (relative
+names, remappable), at any resolution whose camera_info has the same size. The extrinsics
+base_T_camera are the transform of camera_info's frame_id among the node's known frames
+(`extra_frames` + `extra_frame_poses`, e.g. camera_color_optical_frame with the camera pose),
+so the node needs no tf listener. The observation gets the latest
 depth image and a CameraModel; `hold_reason` says when the stream is stale or unusable, and
 the node holds the arm like a stale camera until it returns.
 """
@@ -15,7 +17,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from rev_msgs_py import qos, topics
 from rev_msgs_py.camera_info import camera_info_to_intrinsics
 from rev_msgs_py.errors import MessageError
-from rev_msgs_py.image import image_to_numpy
+from rev_msgs_py.image import DEPTH_ENCODINGS, depth_to_metres, image_to_numpy
 from rev_ros.rollout.episode_log import CameraModel
 
 HOLD_STATE = 'holding_stale_depth'
@@ -46,16 +48,21 @@ class DepthInput:
         self.k, self.size, self.frame_id = k, (w, h), msg.header.frame_id
 
     def _on_depth(self, msg: Image):
-        if msg.encoding != '32FC1':
-            self.node._warn(f'depth image rejected: encoding {msg.encoding!r}, expected 32FC1 (m)', key='depth')
+        if msg.encoding not in DEPTH_ENCODINGS:
+            self.node._warn(f'depth image rejected: encoding {msg.encoding!r}, expected 32FC1 (m) or 16UC1 (mm)',
+                            key='depth')
             return
         try:
-            depth = image_to_numpy(msg)
+            depth = depth_to_metres(image_to_numpy(msg), msg.encoding)
         except MessageError as err:
             self.node._warn(f'depth image rejected: {err}', key='depth')
             return
-        if self.k is None or depth.shape != (self.size[1], self.size[0]):
-            return  # no (matching) camera_info yet: hold_reason reports it
+        if self.k is None:
+            return  # no camera_info yet: hold_reason reports it
+        if depth.shape != (self.size[1], self.size[0]):
+            self.node._warn(f'depth image rejected: {depth.shape[1]}x{depth.shape[0]} px, camera_info is '
+                            f'{self.size[0]}x{self.size[1]} (use a depth stream aligned to that camera)', key='depth')
+            return
         base_T_camera = self.frames().get(self.frame_id)
         if base_T_camera is None:
             return

@@ -9,7 +9,10 @@ publishes the 3D point on referring_point (PointStamped in base_link):
     p_cam  = d * K^-1 [u, v, 1]          optical frame: x right, y down, z forward (m)
     p_base = base_T_camera * p_cam       camera_pose parameter, default: config/sim.yaml's camera
 
-No valid depth in the window (a hole, the sky, NaN) gives a clear warning and no point.
+No valid depth in the window (a hole, the sky, NaN, a 16UC1 zero) gives a clear warning and no
+point. Any resolution works: the depth image (32FC1 m or 16UC1 mm, registered to the clicked image,
+e.g. a RealSense's aligned_depth_to_color/image_raw) must have camera_info's size. rqt_image_view
+names the click topic after the base image topic, so a compressed view clicks on the same topic.
 To steer by clicking: `ros2 run rqt_image_view rqt_image_view /camera/color/image_raw` (tick
 the "mouse click" box) next to `ros2 run rev_ros image_click_to_point`.
 """
@@ -24,7 +27,7 @@ from rev_msgs_py import qos, topics
 from rev_msgs_py.camera_info import camera_info_to_intrinsics
 from rev_msgs_py.errors import MessageError
 from rev_msgs_py.geometry import make_point_stamped, transform_matrix
-from rev_msgs_py.image import image_to_numpy
+from rev_msgs_py.image import depth_to_metres, image_to_numpy
 from rev_msgs_py.params import declare_from_dataclass
 from rev_ros.nodes.params import run_node
 
@@ -96,7 +99,7 @@ class ImageClickToPoint(Node):
             raise ValueError(f'camera_pose needs 7 values (x y z qx qy qz qw), got {pose.size}')
         self.base_T_camera = sim_camera_pose() if pose.size == 0 else transform_matrix(pose[:3], pose[3:])
         self.depth = None
-        self.K = None
+        self.K, self.info_size = None, None
         click_topic = self.cfg.click_topic or f'{self.cfg.image_topic}_mouse_left'
         self.pub = self.create_publisher(PointStamped, self.cfg.output_topic, qos.COMMANDS)
         self.create_subscription(Point, click_topic, self._on_click, qos.COMMANDS)
@@ -107,18 +110,14 @@ class ImageClickToPoint(Node):
 
     def _on_depth(self, msg: Image):
         try:
-            depth = image_to_numpy(msg)
+            self.depth = depth_to_metres(image_to_numpy(msg), msg.encoding)
         except MessageError as err:
             self.get_logger().warning(f'depth image rejected: {err}', throttle_duration_sec=5.0)
-            return
-        if depth.ndim != 2:
-            self.get_logger().warning(f'depth image rejected: encoding {msg.encoding}', throttle_duration_sec=5.0)
-            return
-        self.depth = depth.astype(np.float64) / (1000.0 if msg.encoding == '16UC1' else 1.0)
 
     def _on_info(self, msg: CameraInfo):
         try:
-            self.K = camera_info_to_intrinsics(msg)[0]
+            self.K, width, height, _ = camera_info_to_intrinsics(msg)
+            self.info_size = (height, width)
         except MessageError as err:
             self.get_logger().warning(f'camera_info rejected: {err}', throttle_duration_sec=5.0)
 
@@ -131,6 +130,10 @@ class ImageClickToPoint(Node):
             return
         u, v = int(round(msg.x)), int(round(msg.y))
         h, w = self.depth.shape
+        if self.depth.shape != self.info_size:
+            self.get_logger().warning(f'click ignored: the {w}x{h} depth image does not match camera_info '
+                                      f'({self.info_size[1]}x{self.info_size[0]}); use depth registered to the image')
+            return
         if not (0 <= u < w and 0 <= v < h):
             self.get_logger().warning(f'click ignored: pixel ({u}, {v}) outside the {w}x{h} depth image')
             return

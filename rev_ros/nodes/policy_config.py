@@ -7,6 +7,7 @@ import numpy as np
 from rev_msgs_py import topics
 from rev_msgs_py.geometry import transform_matrix
 from rev_ros.arm import robot
+from rev_ros.nodes.color_input import TRANSPORTS as IMAGE_TRANSPORTS
 from rev_ros.paths import checkpoint_path
 
 
@@ -72,8 +73,11 @@ class PolicyNodeConfig:
             in 'ready' for rev/reset or a referring point).
         joint_state_timeout_s: joint states older than this (or rev/ik_status gone) hold the arm.
         arm_jump_m: a measured tcp jump larger than this (reset, restart) restarts the episode.
-        camera_width: expected image width, px (other sizes are rejected; 0 = any).
-        camera_height: expected image height, px (0 = any).
+        camera_width: accept only images this wide, px; 0 = any size (the policy centre-crops
+            and resizes every frame to its model input, as in training: rev_core.frame_fit).
+        camera_height: accept only images this high, px; 0 = any size.
+        image_transport: 'raw' (sensor_msgs/Image on image_topic) or 'compressed'
+            (sensor_msgs/CompressedImage, jpeg or png, on `<image_topic>/compressed`); read at start-up.
         retarget_m: a point list moved by at most this per point keeps its slots (a moving
             point); a larger move is a new list.
         max_path_points: a referring_path with more poses is rejected, unread when its size
@@ -137,8 +141,9 @@ class PolicyNodeConfig:
     auto_start: bool = False
     joint_state_timeout_s: float = 0.5
     arm_jump_m: float = 0.05
-    camera_width: int = 128
-    camera_height: int = 128
+    camera_width: int = 0
+    camera_height: int = 0
+    image_transport: str = 'raw'
     retarget_m: float = 0.05
     max_path_points: int = 16
     min_replan_interval_s: float = 0.25
@@ -223,6 +228,8 @@ def check_config(cfg: 'PolicyNodeConfig') -> str:
         return f'planner must be one of {list(PLANNER_KINDS)}, got {cfg.planner!r}'
     if cfg.stream not in PLANNER_KINDS:
         return f'stream must be one of {list(PLANNER_KINDS)}, got {cfg.stream!r}'
+    if cfg.image_transport not in IMAGE_TRANSPORTS:
+        return f'image_transport must be one of {list(IMAGE_TRANSPORTS)}, got {cfg.image_transport!r}'
     if cfg.planner_priority_scope not in PRIORITY_SCOPES:
         return f'planner_priority_scope must be one of {list(PRIORITY_SCOPES)}, got {cfg.planner_priority_scope!r}'
     if cfg.ddim_steps < 0 or cfg.tpp_every < 0:

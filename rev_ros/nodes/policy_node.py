@@ -1,15 +1,18 @@
 """policy_node: the ReV closed loop on live topics.
 
-Subscribes the camera, joint_states, referring_point (one point) and referring_path (several,
-in order); streams the planned fine segment as rev/target_pose + rev/gripper_cmd at the control
-rate; publishes the anchor plan (rev/anchors), RViz markers (rev/markers: every point with its
-slot k) and a status (rev/policy_status).
+Subscribes the camera (raw or compressed, any size: rev_ros.nodes.color_input), joint_states,
+referring_point (one point) and referring_path (several, in order); streams the planned fine
+segment as rev/target_pose + rev/gripper_cmd at the control rate; publishes the anchor plan
+(rev/anchors), RViz markers (rev/markers: every point with its slot k) and a status
+(rev/policy_status).
 
 States: waiting_for_inputs -> ready (until rev/reset or a referring point) -> running -> done;
 holding_stale_camera / holding_stale_joint_states / holding_arm_side_gone hold the arm. After
 a hold of the arm side, or when the measured tcp jumps (a sim reset, a restart), the episode
 restarts from the measured pose instead of resuming an old plan; after a jump no targets go out
 (holding_arm_jumped, up to JUMP_HOLD_S) until ik_node ramps its command to the measured joints.
+Through that hold and holding_arm_resyncing (PLANNING_HOLDS) planning goes on from the measured
+pose, so a point then gets its plan (rev/anchors) at once and the stream starts from a full queue.
 
 Planning runs in a child process (PlannerProcess; `planner:=thread`: a worker thread of this
 one), so it never holds Python's interpreter lock against this node's callbacks; everything
@@ -42,7 +45,7 @@ from geometry_msgs.msg import PointStamped, PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import Image, JointState
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty, Float64
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
@@ -51,7 +54,6 @@ from rev_msgs_py import qos, topics, viz
 from rev_msgs_py.errors import MessageError
 from rev_msgs_py.executors import ThreadWake
 from rev_msgs_py.geometry import point_stamped_to_referring_point, pose7_to_pose_stamped
-from rev_msgs_py.image import to_rgb
 from rev_msgs_py.joint_state import joint_positions
 from rev_msgs_py.polled import PolledSubscription
 from rev_msgs_py.status import make_status
@@ -59,6 +61,7 @@ from rev_msgs_py.time import stamp_to_seconds
 from rev_ros.arm import robot
 from rev_msgs_py.params import declare_from_dataclass, watch_parameters
 from rev_ros.nodes.params import run_node
+from rev_ros.nodes.color_input import ColorInput
 from rev_ros.nodes.policy_config import (RANGES, PolicyNodeConfig, check_config, check_workspace, default_checkpoint,
                                          gripper_guard_of, known_frames, read_only_names, unknown_frame_hint)
 from rev_ros.nodes.status_board import StatusBoard
@@ -91,6 +94,11 @@ PATH_BYTES_PER_POSE = 256  # a serialised PoseStamped is ~80 bytes plus its fram
 SWITCH_INTERVAL_S = 0.001  # sys.setswitchinterval of the node process (see main)
 LOOKAHEAD_MARGIN = 1.5  # adaptive lookahead: the slowest recent step times this, plus 2 targets
 JOINT_STATE_PERIOD_S = 0.02  # /joint_states is read every this many s, its newest message (_on_joint_timer)
+# Holds through which the policy plans on, streaming nothing: ik_node ramps its command to the
+# measured joints, which stay put, so the episode restarts from them when the hold begins and a
+# point that comes meanwhile is planned (and shown) at once, not after the hold.
+PLANNING_HOLDS = ('holding_arm_jumped', 'holding_arm_resyncing')
+RESUME_MOVED_M = 0.01  # a tcp that moved more than this during such a hold is planned from again
 
 
 class PolicyNode(Node):
@@ -216,12 +224,11 @@ class PolicyNode(Node):
     def _init_state(self):
         self.checkpoint = getattr(self, 'checkpoint', '(given)')
         self.default_ddim_steps = self.planner.info.ddim_steps
-        self.rgb = None
-        self.last_image_time = None
         self.tcp_pose = None
         self.q6 = None
         self.last_joint_time = None
         self.last_joint_stamp = None  # header stamp of the last accepted joint state, s
+        self._jump_stamp = None       # header stamp of the first state of a jump the gate is confirming
         self.ik_state, self.ik_state_time = '', None  # ik_node's last status word and its receive time
         self.gripper_m = robot.GRIPPER_MAX_M
         self.stream = TargetStream()
@@ -261,7 +268,8 @@ class PolicyNode(Node):
 
     def _init_io(self):
         cfg = self.cfg
-        self.create_subscription(Image, cfg.image_topic, self._on_image, qos.SENSOR_DATA)
+        self.color = ColorInput(self, cfg.image_topic, cfg.image_transport,
+                                lambda: (self.cfg.camera_width, self.cfg.camera_height))
         self.joint_states = PolledSubscription(self, JointState, cfg.joint_states_topic, qos.STATE, raw=True,
                                                on_error=lambda err: self._warn(
                                                    f'could not take a joint state: {err}', key='joint_take'))
@@ -288,19 +296,6 @@ class PolicyNode(Node):
         self.status_timer = self.create_timer(0.1, self._publish_status)
 
     # ---- inputs -------------------------------------------------------------------------
-    def _on_image(self, msg: Image):
-        want = (self.cfg.camera_width, self.cfg.camera_height)
-        if want[0] and want[1] and (msg.width, msg.height) != want:
-            self._warn(f'camera image rejected: {msg.width}x{msg.height} px, expected {want[0]}x{want[1]} '
-                       '(camera_width, camera_height)', key='image_size')
-            return
-        try:
-            self.rgb = to_rgb(msg)
-        except MessageError as err:
-            self._warn(f'camera image rejected: {err}', key='image')
-            return
-        self.last_image_time = time.monotonic()
-
     def _on_ik_status(self, msg: DiagnosticStatus) -> None:
         """Keep ik_node's servo status word ('resyncing' holds the episode, see _hold_reason)."""
         word = next((kv.value for kv in msg.values if kv.key == 'status'), '')
@@ -342,15 +337,21 @@ class PolicyNode(Node):
             self._warn(f'joint state rejected: {err}', key='joint_state')
             return
         verdict = self.joint_gate.check(np.asarray(q, dtype=float), time.monotonic())
+        stamp = stamp_to_seconds(msg.header.stamp)
         if not verdict.accepted:  # NaN, beyond the limits, or faster than the joints can move
+            if 'faster than the joints can move' in verdict.reason and self._jump_stamp is None:
+                self._jump_stamp = stamp  # the arm was there already: the teleport is timed from here
             if not verdict.reason.startswith('waiting for consistent'):  # start-up confirmation: quiet
                 self._warn(f'joint state rejected: {verdict.reason}', key='joint_state')
             return
+        # a confirmed jump is timed by its first state, not by the confirming one: the gate's
+        # confirmation (and a slow reset on a loaded machine) made a teleport look like fast motion
+        jumped_at, self._jump_stamp = (self._jump_stamp if verdict.jumped else None), None
         tcp = self.kin.fk(q).as_vector()
-        stamp = stamp_to_seconds(msg.header.stamp)
         if self.tcp_pose is not None and self.episode_active:
             jump = float(np.linalg.norm(tcp[:3] - self.tcp_pose[:3]))
-            if jump > self.cfg.arm_jump_m and self._teleported(np.asarray(q, dtype=float), stamp):
+            if jump > self.cfg.arm_jump_m and self._teleported(np.asarray(q, dtype=float),
+                                                               stamp if jumped_at is None else jumped_at):
                 self.restart_reason = f'the arm jumped {jump * 100:.1f} cm (reset or restart)'
                 self.jump_time = time.monotonic()
         self.tcp_pose, self.q6, self.last_joint_time = tcp, np.asarray(q, dtype=float), time.monotonic()
@@ -474,7 +475,7 @@ class PolicyNode(Node):
     # ---- episode ------------------------------------------------------------------------
     def _inputs_ready(self) -> bool:
         depth_ok = self.depth_input is None or self.depth_input.depth is not None
-        return self.rgb is not None and self.tcp_pose is not None and depth_ok
+        return self.color.rgb is not None and self.tcp_pose is not None and depth_ok
 
     def _start_episode(self, why: str = '') -> bool:
         """Restart from the measured pose with the current points (planned on the worker)."""
@@ -504,8 +505,8 @@ class PolicyNode(Node):
             (n + 1 for n, t in enumerate(self.stream.queue) if t.seq == target.seq), 0)
         start = time.monotonic() + queued / self.cfg.control_rate_hz
         if target is None:
-            return LiveObservation(self.rgb, self.tcp_pose.copy(), self.gripper_m, self.q6, depth, camera, start)
-        return LiveObservation(self.rgb, target.pose.copy(), target.opening_m, self.q6, depth, camera, start)
+            return LiveObservation(self.color.rgb, self.tcp_pose.copy(), self.gripper_m, self.q6, depth, camera, start)
+        return LiveObservation(self.color.rgb, target.pose.copy(), target.opening_m, self.q6, depth, camera, start)
 
     def _hold_reason(self) -> tuple:
         """(state, text) of why the arm must be held now, or ('', '')."""
@@ -522,7 +523,8 @@ class PolicyNode(Node):
                 return 'holding_arm_jumped', ('the arm jumped (a reset or a restart): no targets until ik_node '
                                               'ramps its command to the measured joints')
             self.jump_time = None  # ik_node is resyncing: holding_arm_resyncing takes over
-        if self.last_image_time is None or now - self.last_image_time > self.cfg.camera_timeout_s:
+        seen = self.color.last_time
+        if seen is None or now - seen > self.cfg.camera_timeout_s:
             return 'holding_stale_camera', f'no camera image for {self.cfg.camera_timeout_s} s: holding the arm'
         if self.depth_input is not None:
             return self.depth_input.hold_reason()
@@ -564,10 +566,14 @@ class PolicyNode(Node):
         if state:
             if self.status.state != state:
                 self._warn(text, key='hold')
-            if state not in ('holding_stale_camera', 'holding_stale_depth'):
+            if state in PLANNING_HOLDS:
+                self._plan_while_held(state)
+            elif state not in ('holding_stale_camera', 'holding_stale_depth'):
                 self.restart_reason = self.restart_reason or f'resuming after {state}'
             self.status.state = state
             return
+        if self.status.state in PLANNING_HOLDS and self._moved_since_planned():
+            self.restart_reason = self.restart_reason or f'the arm moved during {self.status.state}'
         if self.status.state.startswith('holding'):
             self.get_logger().info(f'{self.status.state} is over: resuming')
             self.status.clear('hold')
@@ -626,10 +632,30 @@ class PolicyNode(Node):
         its next request now; targets are still published by the timer only."""
         self._replan_now(collect=True)
 
+    def _plan_while_held(self, state: str) -> None:
+        """Timer, in a PLANNING_HOLDS hold: restart the episode from the measured pose once, as
+        the hold begins (or the arm jumps again), then collect and plan on (the stream stays
+        closed). Planning waits for fresh camera frames, as the stream would."""
+        if self.color.last_time is None or time.monotonic() - self.color.last_time > self.cfg.camera_timeout_s \
+                or (self.depth_input is not None and self.depth_input.hold_reason()[0]):
+            self.restart_reason = self.restart_reason or f'resuming after {state}'
+            return
+        if (self.restart_reason or self.status.state not in PLANNING_HOLDS) and not self._start_episode(
+                self.restart_reason or f'{state}: planning from the measured pose meanwhile'):
+            return
+        self._collect_plan()
+        self._submit()
+
+    def _moved_since_planned(self) -> bool:
+        """The measured tcp is more than RESUME_MOVED_M from where the episode's first plan started."""
+        start = getattr(self, '_planned_from', None)
+        return start is None or self.tcp_pose is None or float(np.linalg.norm(self.tcp_pose[:3] - start)) > RESUME_MOVED_M
+
     def _replan_now(self, collect: bool = False):
         """Collect a finished plan and submit the next request between timer ticks, while an
-        episode runs and nothing holds the arm (the timer does the rest)."""
-        if not self.episode_active or self.restart_reason or self._hold_reason()[0]:
+        episode runs and nothing holds the arm but an arm-side resync (the timer does the rest)."""
+        hold = self._hold_reason()[0]
+        if not self.episode_active or self.restart_reason or (hold and hold not in PLANNING_HOLDS):
             return
         if collect:
             self._collect_plan()
@@ -643,7 +669,9 @@ class PolicyNode(Node):
         self._asked_generation = self.passes.generation  # its anchors count only for this list
         if self._reset_wanted:
             self._reset_wanted = False
+            self._planned_from = self.tcp_pose[:3].copy()
             self.planner.submit(self._observation(), 'reset', points=self.points)
+            self.pending_points, self.pending_new = None, False  # planned through by this reset
         elif self.pending_points is not None and now - self.last_replan >= self.cfg.min_replan_interval_s:
             if self._held_first is not None:  # the episode's first plan: queue it now, splice into it
                 held, self._held_first = self._held_first, None
