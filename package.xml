@@ -29,7 +29,7 @@
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- pip-only dependencies (no rosdep keys): torch, pybullet, ruckig, rosbags, ruamel.yaml, safetensors, einops, imageio -->
+  <!-- pip-only dependencies (no rosdep keys): torch, pybullet, ruckig, rosbags, ruamel.yaml, safetensors, einops, imageio, imageio_ffmpeg, pyarrow -->
   <!-- tf2_msgs, launch, launch_ros: a full ROS install has them; on a PyPI-only install TF is off
        (the bridge says so once) and `rev demo` replaces `ros2 launch`. -->
 

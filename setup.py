@@ -35,7 +35,7 @@ def tree(src, dst_root):
 setup(
     name=PACKAGE,
     version='0.1.0',
-    packages=find_packages(include=['rev_core*', 'rev_msgs_py*', 'rev_ros*', 'sim_bridge*']),
+    packages=find_packages(include=['rev_core*', 'rev_msgs_py*', 'rev_runtime*', 'rev_ros*', 'sim_bridge*']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),

@@ -1,4 +1,5 @@
-"""Configuration dataclasses of the ReV method, mirrored 1:1 by `config/models/rev.yaml`.
+"""Configuration dataclasses of the ReV method; `config/models/rev.yaml` is generated from them by
+`rev config dump`.
 
 Every field has an entry in its class's `Args:`; `__post_init__` validates it and derived
 values are properties. `RevConfig.from_dict` / `to_dict` round-trip through JSON and YAML,
@@ -247,6 +248,8 @@ class RecipeConfig:
             synthetic referring action (slot 1 .. i, blended like the future one; beyond the
             paper, whose histories are always the clean demonstration). What a policy sees once
             it has passed a point. 0 = the paper's recipe.
+        referring_slots: anchors a synthetic referring action may be drawn at; [] = every slot after
+            the split (the paper's recipe).
     """
 
     perturb_prob: float = 0.7
@@ -282,7 +285,7 @@ class TrainConfig:
     Args:
         steps: optimiser steps.
         batch_size: samples per step.
-        lr: peak AdamW learning rate.
+        lr: peak AdamW learning rate (the paper's 1e-4 suits GPU budgets; minutes of CPU training need more).
         betas: AdamW betas.
         eps: AdamW epsilon.
         weight_decay: AdamW weight decay.
@@ -340,7 +343,8 @@ SECTIONS = {
 
 @dataclass
 class RevConfig:
-    """Everything a ReV model, its training and its policy need.
+    """Everything a ReV model, its training and its policy need; a task overrides part of it with a
+    smaller YAML merged on top (`RevConfig.from_yaml(path, overrides)`).
 
     Args:
         trajectory: trajectory lengths N1, N2 and control period.
@@ -356,7 +360,7 @@ class RevConfig:
             kinematics of the recorded joint states, which lag the commands through the servo)
             or 'commanded' (the tcp targets the demonstrator streamed, /rev/target_pose in the
             bag). With 'commanded' the policy's proprioception is its own last commanded
-            anchor, as in training (the measured pose lags it by the servo's 2-5 cm).
+            anchor, as in training.
     """
 
     trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)

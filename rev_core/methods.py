@@ -8,12 +8,13 @@
 | guided     | dp_concat (point withheld) or, given a ReV checkpoint, its GDH with the point withheld | guidance (`rev_core.guidance`) |
 | dp_concat  | dp_concat  | the point concatenated to the observation |
 
-Every object has RevPolicy's interface (reset, set_referring_point, step -> Segment, done).
+Every one is a `rev_core.closed_loop.ClosedLoopPolicy` (reset, set_referring_points, step -> Segment, done).
 """
 from __future__ import annotations
 
 from pathlib import Path
 
+from rev_core.closed_loop import ClosedLoopPolicy
 from rev_core.dp_model import DP_CONCAT, METHOD_FILE
 
 REV, NONE, GUIDED = 'rev', 'none', 'guided'
@@ -29,7 +30,7 @@ def checkpoint_method(ckpt_dir) -> str:
     return json.loads(path.read_text()).get('method', DP_CONCAT) if path.is_file() else REV
 
 
-def load_method(ckpt_dir, method: str = REV, **kw):
+def load_method(ckpt_dir, method: str = REV, **kw) -> ClosedLoopPolicy:
     """A closed-loop policy of `method` from a checkpoint directory.
 
     Args:
@@ -42,7 +43,7 @@ def load_method(ckpt_dir, method: str = REV, **kw):
         ValueError for an unknown method or a checkpoint of the wrong kind;
         rev_core.checkpoint.CheckpointError for an unusable checkpoint.
     """
-    from rev_core.dp_policy import DpPolicy, GuidedRevPolicy, WithheldPointPolicy
+    from rev_core.baselines import DpPolicy, GuidedRevPolicy, WithheldPointPolicy
     from rev_core.policy import RevPolicy
     if method not in METHOD_NAMES:
         raise ValueError(f'unknown method {method!r}; choose from {list(METHOD_NAMES)}')

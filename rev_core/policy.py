@@ -52,7 +52,6 @@ from rev_core.pointcloud import CloudSettings, DepthFrame, cloud_from_frame
 from rev_core.traced import TracedCall
 
 POINT_RETARGET_M = 0.05  # moves up to this re-target the same slots; larger ones are new points
-POINT_MOVE_TOLERANCE_M = POINT_RETARGET_M  # old name
 INTERPOLATOR_LDH = 'ldh'
 CHECKPOINT_GUARD = 'checkpoint'  # RevPolicy(gripper_guard=...): the checkpoint's slot_transformer.gripper_guard
 
@@ -453,9 +452,8 @@ class RevPolicy:
         With `gripper_guard` the slots need an unsteered plan first. With `batched_guard` that
         plan and the plan through TPP's unguarded slots are sampled in one batch of two: when
         the guard moves no slot the second one is the plan (one GDH pass where the sequential
-        order needs two: the reaction to a new point took 11.6 against 15.9 ms at the median,
-        `rev bench policy`, 2026-12-22); when it moves one, the plan
-        is sampled again through the guarded slots from the noise drawn for it. Each sample
+        order needs two, so the reaction to a new point is faster: docs/BENCHMARKS.md); when it
+        moves one, the plan is sampled again through the guarded slots from the noise drawn for it. Each sample
         starts from the noise the sequential order gives it, so both orders plan the same.
         """
         t0 = time.perf_counter()

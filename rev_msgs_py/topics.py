@@ -1,4 +1,5 @@
-"""Every topic, service and frame name used system-wide (all remappable at run time).
+"""Every topic, service and frame name used system-wide (all remappable at run time), and the
+simulated camera's image size, so that each is written once.
 
 Every name is relative (no leading slash), as the vendor's piper_ctrl_single_node uses them, so
 it follows the node's namespace: at the root namespace `rev/target_pose` is `/rev/target_pose`,
@@ -7,6 +8,7 @@ under `-r __ns:=/left` it is `/left/rev/target_pose`. Only `/clock` is global.
 
 # Referring points (geometry_msgs/PointStamped).
 REFERRING_POINT = 'referring_point'
+REFERRING_PATH = 'referring_path'  # nav_msgs/Path, several points in order
 CLICKED_POINT = 'clicked_point'  # RViz "Publish Point" tool
 
 # Policy outputs.
@@ -29,6 +31,7 @@ END_POSE = 'end_pose'  # geometry_msgs/Pose, no header
 COLOR_IMAGE = 'camera/color/image_raw'  # sensor_msgs/Image rgb8
 DEPTH_IMAGE = 'camera/depth/image_raw'  # sensor_msgs/Image 32FC1 (m)
 COLOR_CAMERA_INFO = 'camera/color/camera_info'  # sensor_msgs/CameraInfo
+SIM_IMAGE_SIZE_PX = 128  # side of the simulated camera's square image (config/sim.yaml, sim_bridge_node)
 
 # Simulation.
 TASK_STATUS = 'sim/task_status'  # diagnostic_msgs/DiagnosticStatus

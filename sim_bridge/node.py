@@ -30,14 +30,14 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from rev_msgs_py import qos
-from rev_msgs_py.executors import executor_kind, make_executor
 from rev_msgs_py.params import declare_from_dataclass, watch_parameters
-from rev_msgs_py.polled import PolledSubscription
 from rev_msgs_py.joint_state import build_joint_state
 from rev_msgs_py.status import make_status
 from rev_msgs_py.time import seconds_to_stamp
-from rev_msgs_py.stop_watch import STOP_DEADLINE_S, StopRequest, disarm_stop_deadline, enable_stack_dumps
-from sim_bridge.bridge_config import SimBridgeConfig
+from rev_runtime.executors import executor_kind, make_executor
+from rev_runtime.polled import PolledSubscription
+from rev_runtime.stop_watch import STOP_DEADLINE_S, StopRequest, disarm_stop_deadline, enable_stack_dumps
+from sim_bridge.bridge_config import RANGES, READ_ONLY, SimBridgeConfig
 from sim_bridge.camera_streams import CameraStreams
 from sim_bridge.render_process import RenderProcess
 from sim_bridge.command import ARM_NAMES, CommandError, check_command
@@ -50,15 +50,6 @@ from sim_bridge.world import SimWorld
 NODE_NAME = 'sim_bridge_node'
 STATE_NAMES = ARM_NAMES + ('gripper',)
 DRIVER_NAMES = ('joint0', 'joint1', 'joint2', 'joint3', 'joint4', 'joint5', 'joint6')
-
-
-# A change of these needs a restart (`ros2 param set` refuses it); the others take effect live:
-# task and seed at the next /sim/reset, rates at once.
-READ_ONLY = ('physics_hz', 'steps_per_tick', 'camera_width', 'camera_height', 'color_compression', 'depth_encoding',
-             'render_process', 'publish_clock', 'base_frame', 'camera_frame') + tuple(
-                 f.name for f in dataclasses.fields(SimBridgeConfig) if f.name.endswith(('_topic', '_service')))
-RANGES = {'joint_state_hz': (1.0, 1000.0), 'end_pose_hz': (0.0, 1000.0), 'camera_hz': (0.5, 120.0), 'status_hz': (0.1, 100.0),
-          'warn_throttle_s': (0.0, 60.0), 'max_catch_up_steps': (1, 10000), 'reset_capture_rad': (1e-4, 3.2)}
 RATE_TIMERS = {'camera_hz': '_publish_camera', 'status_hz': '_publish_status'}  # joint_state_hz: the TickLoop
 SWITCH_INTERVAL_S = 0.001  # sys.setswitchinterval (main): the loop thread waits at most this for the GIL
 
@@ -124,7 +115,7 @@ class SimBridgeNode(Node):
         self.camera_streams = CameraStreams(self, lambda: self.cfg)
         self.pub_status = self.create_publisher(DiagnosticStatus, c.task_status_topic, qos.LATCHED)
         self.pub_clock = self.create_publisher(Clock, c.clock_topic, 10) if c.publish_clock else None
-        # taken by the physics tick, which applies them before it steps (rev_msgs_py.polled)
+        # taken by the physics tick, which applies them before it steps (rev_runtime.polled)
         self.commands = PolledSubscription(self, JointState, c.joint_ctrl_topic, qos.COMMANDS, on_error=lambda err: (
             self._warn('take', f'could not take a joint command: {type(err).__name__}: {err}')))
         self.create_service(Trigger, c.reset_service, self._locked(self._on_reset))

@@ -1,8 +1,10 @@
-"""Physics and camera settings of the simulated PiPER (mirrored 1:1 by config/sim.yaml)."""
+"""Physics and camera settings of the simulated PiPER (config/sim.yaml is generated from them by
+`rev config dump`)."""
 from dataclasses import dataclass, field, fields
 
 import yaml
 
+from rev_msgs_py import topics
 from sim_bridge.files import config_file
 
 
@@ -22,15 +24,15 @@ class CameraConfig:
         frame_id: optical frame name (x right, y down, z forward).
     """
 
-    width: int = 128
-    height: int = 128
+    width: int = topics.SIM_IMAGE_SIZE_PX
+    height: int = topics.SIM_IMAGE_SIZE_PX
     fov_deg: float = 56.0
     eye: tuple = (0.60, 0.0, 0.85)
     target: tuple = (0.12, 0.0, 0.0)
     up: tuple = (-1.0, 0.0, 0.0)
     near: float = 0.05
     far: float = 2.5
-    frame_id: str = 'camera_color_optical_frame'
+    frame_id: str = topics.CAMERA_OPTICAL_FRAME
 
     def __post_init__(self):
         if self.width < 8 or self.height < 8:

@@ -1,7 +1,10 @@
 """rev bench referring counts stale stops, not status reports, and --probe-priority puts the
-probe's threads under SCHED_FIFO."""
+probe's threads under SCHED_FIFO; its reset procedure over DDS."""
+import json
 import subprocess
 import sys
+
+import pytest
 
 from rev_ros.bench.referring import _probe_threads_fifo, stale_stop_times
 
@@ -88,3 +91,47 @@ def test_ik_nodes_stale_reports_are_collected_from_its_log(tmp_path):
     assert stale_reports(log) == ['targets again after a stale stop: none arrived for 0.31 s; '
                                   'the first one back was stamped 290 ms before it arrived']
     assert stale_reports(tmp_path / 'missing.log') == []
+
+
+def test_a_point_published_while_the_stream_is_held_counts_its_gaps_from_the_resume():
+    """A reset's hold: the stream stopped 0.4 s before the publish (ik_node's stale stop of the
+    reset came 0.2 s later) and resumes 0.3 s after it; then it has one 80 ms gap. Held, the
+    point says when the stream came back, and counts that gap, not the hold, nor the reset's
+    stale stop; not held (the mid-episode reading), the hold is the gap."""
+    import types
+
+    import numpy as np
+    from rev_ros.bench.referring import _measure_point
+    point = np.array([0.3, 0.0, 0.2])
+    times = [9.2 + 0.033 * n for n in range(13)] + [10.3 + 0.033 * n for n in range(10)]
+    times += [times[-1] + 0.08 + 0.033 * n for n in range(10)]
+    probe = types.SimpleNamespace(
+        anchors=[(10.05, np.array([[0.1, 0.0, 0.2], point]))], anchor_times=[(100.05, 100.05)],
+        targets=[(t, point) for t in times], target_stamps=times, target_received=times, tcp=[(10.4, point)],
+        ik=[(9.8, '', 'stale_target_stopping')], ik_codes=[(9.8, 'stale_target_stopping')])
+    held = _measure_point(probe, point, 10.0, 11.5, held=True)
+    assert held['held_at_publish'] and abs(held['resumed_ms'] - 300.0) < 1e-6
+    assert abs(held['max_gap_ms'] - 80.0) < 1e-6 and held['stale_stops'] == 0
+    plain = _measure_point(probe, point, 10.0, 11.5)
+    assert not plain['held_at_publish'] and plain['resumed_ms'] is None and plain['max_gap_ms'] > 700.0
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_points_published_after_a_reset_meet_a_streaming_arm(tmp_path):
+    """`rev bench referring --procedure reset` over DDS, 5 points: each one 0.6-1.8 s after a
+    /sim/reset + /rev/reset (a point published during the arm side's resync once waited for the
+    resync to end). Every point gets its plan, no stale stop follows it, and no gap in the stream
+    comes near ik_node's 0.2 s stale timeout (bounds far above the idle figures, so that a loaded
+    machine does not fail it)."""
+    pytest.importorskip('rclpy')
+    out = tmp_path / 'referring.json'
+    code = subprocess.run([sys.executable, '-m', 'rev_ros.cli.main', 'bench', 'referring', '--procedure', 'reset',
+                           '--points', '5', '--settle', '0.5', '--out', str(out)],
+                          capture_output=True, text=True, timeout=600)
+    assert code.returncode == 0, code.stdout[-3000:] + code.stderr[-3000:]
+    summary = json.loads(out.read_text())['summary']
+    assert summary['procedure'] == 'reset' and summary['points'] == 5
+    assert summary['anchors_ms']['missing'] == 0 and summary['anchors_ms']['max'] < 1000.0, summary
+    assert summary['stale_target_stops'] == 0, summary
+    assert summary['longest_target_gap_arrival_ms'] < 180.0, summary

@@ -86,7 +86,7 @@ def test_package_is_indexed_and_shares_config(install):
 
 def test_installed_python_packages_are_used(install):
     env = run_env(install)
-    code = 'import rev_ros, rev_msgs_py, rev_core, sim_bridge; print(rev_msgs_py.__file__)'
+    code = 'import rev_ros, rev_msgs_py, rev_runtime, rev_core, sim_bridge; print(rev_msgs_py.__file__)'
     result = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True,
                             timeout=60, cwd=install)  # not the checkout, which `python -c` would import
     assert result.returncode == 0, result.stderr

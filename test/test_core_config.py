@@ -1,28 +1,12 @@
-"""RevConfig: YAML mirrors the dataclasses 1:1, validation, derived values."""
-import dataclasses
+"""RevConfig: validation, derived values, override YAMLs (config/models/rev.yaml itself is generated:
+test_config_dump.py)."""
 from pathlib import Path
 
 import pytest
-import yaml
 
 from rev_core import config as C
 
 YAML = Path(__file__).resolve().parents[1] / 'config' / 'models' / 'rev.yaml'
-
-
-def _key_tree(d):
-    return {k: (_key_tree(v) if isinstance(v, dict) else None) for k, v in d.items()}
-
-
-def test_yaml_mirrors_dataclasses_one_to_one():
-    data = yaml.safe_load(YAML.read_text())
-    expected = {name: {f.name: None for f in dataclasses.fields(cls)} for name, cls in C.SECTIONS.items()}
-    expected.update({key: None for key in C.SCALARS})
-    assert _key_tree(data) == expected
-
-
-def test_yaml_equals_defaults():
-    assert C.RevConfig.from_yaml(YAML) == C.RevConfig()
 
 
 def test_dict_round_trip_and_derived_lengths():

@@ -1,5 +1,5 @@
-"""`rev eval` on a couple of episodes writes a well-formed results table, and the harness's
-summary matches the paper's metric definitions on hand-made outcomes."""
+"""`rev eval` on a couple of episodes writes a well-formed results table, and the
+summary (rev_core.summary) matches the paper's metric definitions on hand-made outcomes."""
 import json
 import subprocess
 import sys
@@ -7,7 +7,9 @@ import sys
 import numpy as np
 import pytest
 
-from rev_ros.evaluation.harness import EpisodeOutcome, markdown_table, summarise
+from rev_core.summary import summarise
+from rev_ros.evaluation.outcomes import EpisodeOutcome
+from rev_ros.evaluation.report import markdown_table
 from rev_ros.paths import checkpoint_path
 
 
@@ -67,7 +69,7 @@ def test_ros_path_resamples_to_the_control_rate():
 
 
 def test_ddim_steps_override_reaches_every_method():
-    from rev_ros.evaluation.harness import EpisodeRunner, EvalSpec
+    from rev_ros.evaluation.episodes import EpisodeRunner, EvalSpec
     runner = EpisodeRunner(EvalSpec('pick_place', str(checkpoint_path('pick_place')), cache_dir=None, ddim_steps=3))
     try:
         assert runner.policy('rev').ddim_steps == 3 and runner.policy('linear').ddim_steps == 3

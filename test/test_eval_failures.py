@@ -1,7 +1,7 @@
 """Failure classification of evaluated episodes on hand-made traces."""
 import numpy as np
 
-from rev_ros.evaluation.harness import EpisodeTrace, classify_failure, grasp_offset
+from rev_ros.evaluation.outcomes import EpisodeTrace, classify_failure, grasp_offset
 
 START = np.array([0.25, 0.0, 0.02])
 

@@ -4,7 +4,7 @@ grouping keeps every other job apart."""
 import numpy as np
 import pytest
 
-from rev_ros.evaluation.harness import EpisodeRunner, EvalSpec, group_jobs
+from rev_ros.evaluation.episodes import EpisodeRunner, EvalSpec, group_jobs
 from rev_ros.paths import checkpoint_path
 
 pytestmark = pytest.mark.slow

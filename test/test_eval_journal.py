@@ -11,8 +11,9 @@ import time
 import numpy as np
 import pytest
 
-from rev_ros.evaluation import harness
-from rev_ros.evaluation.harness import run_in_process, summarise
+from rev_core.summary import summarise
+from rev_ros.evaluation import episodes
+from rev_ros.evaluation.episodes import run_in_process
 from rev_ros.evaluation.journal import JOURNAL_FILE, Journal, JournalMismatch
 
 SEEDS = [10000, 10001]
@@ -44,12 +45,12 @@ def test_resumed_run_runs_only_the_missing_episodes_and_equals_an_uninterrupted_
     resumed = Journal(tmp_path / 'out', _header(rev, dp), resume=True)
     assert len(resumed.done) == 4
     ran = []
-    real = harness.EpisodeRunner.run_group
-    harness.EpisodeRunner.run_group = lambda self, job: ran.append(job) or real(self, job)
+    real = episodes.EpisodeRunner.run_group
+    episodes.EpisodeRunner.run_group = lambda self, job: ran.append(job) or real(self, job)
     try:
         again = run_in_process('pick_place', rev, SEEDS, GRID, journal=resumed, **kw)
     finally:
-        harness.EpisodeRunner.run_group = real
+        episodes.EpisodeRunner.run_group = real
     assert sorted((m, s, seed) for m, ss, seed, _ in ran for s in ss) == sorted(
         (m, s, seed) for m, s in GRID[2:] for seed in SEEDS)
     for a, b in zip(whole, again):
@@ -70,13 +71,13 @@ def test_a_journal_of_another_evaluation_is_refused_and_an_unfinished_one_set_as
 
 def test_an_episode_that_raises_is_scored_as_an_error_and_the_run_goes_on(tiny_checkpoints, tmp_path, monkeypatch):
     rev, dp = tiny_checkpoints
-    real = harness.EpisodeRunner._run_one
+    real = episodes.EpisodeRunner._run_one
 
     def flaky(self, method, setting, seed, rep):
         if seed == 10001:
             raise RuntimeError('a numerical edge case')
         return real(self, method, setting, seed, rep)
-    monkeypatch.setattr(harness.EpisodeRunner, '_run_one', flaky)
+    monkeypatch.setattr(episodes.EpisodeRunner, '_run_one', flaky)
     out = run_in_process('pick_place', rev, SEEDS, [('rev', 'via')], dp_checkpoint=dp,
                          cache_dir=tmp_path / 'cache', progress=False)
     ok, bad = out

@@ -2,7 +2,7 @@
 is taken against the point's position at the time of closest approach."""
 import numpy as np
 
-from rev_ros.evaluation.harness import MovingPoints, moving_distance
+from rev_ros.evaluation.moving_points import MovingPoints, moving_distance
 
 
 def _line(t):

@@ -3,8 +3,8 @@ import numpy as np
 
 from helpers.tiny_policy import observation, tiny_parts, tiny_policy
 from rev_core import actions as A
-from rev_core.dp_policy import WithheldPointPolicy
-from rev_ros.evaluation.harness import outcome_records, EpisodeOutcome, slot_record
+from rev_core.baselines import WithheldPointPolicy
+from rev_ros.evaluation.outcomes import EpisodeOutcome, outcome_records, slot_record
 
 
 def test_slot_record_reads_the_slots_and_the_gripper_changes_of_the_history():

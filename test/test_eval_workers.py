@@ -7,7 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from rev_ros.evaluation.harness import run_in_process, wilson_interval
+from rev_core.summary import wilson_interval
+from rev_ros.evaluation.episodes import run_in_process
 
 GRID = [('rev', 'via'), ('rev', 'plain'), ('none', 'detour'), ('dp_concat', 'ood_0.2'), ('guided', 'via'),
         ('rev', 'moving')]
@@ -65,5 +66,5 @@ def test_rev_eval_cli_writes_intervals_failures_and_paths(tiny_checkpoints, tmp_
 
 
 def test_path_keys_tell_repeats_apart():
-    from rev_ros.evaluation.harness import path_key
+    from rev_ros.evaluation.outcomes import path_key
     assert path_key('rev', 'via', 3) == 'rev|via|3' and path_key('rev', 'via', 3, 2) == 'rev|via|3|2'

@@ -1,10 +1,10 @@
-"""rev_msgs_py.executors: the executor choice and ThreadWake under both executor kinds."""
+"""rev_runtime.executors: the executor choice and ThreadWake under both executor kinds."""
 import threading
 import time
 
 import pytest
 
-from rev_msgs_py import executors
+from rev_runtime import executors
 
 
 def test_kind_from_the_environment(monkeypatch):

@@ -1,4 +1,4 @@
-"""ik_node configuration: YAML mirrors IkNodeConfig, --help needs no ROS, the params file loads."""
+"""ik_node configuration: --help needs no ROS, the params file loads, live parameters apply."""
 import dataclasses
 import os
 import subprocess
@@ -6,31 +6,14 @@ import sys
 import time
 
 import pytest
-import yaml
 
 from helpers.processes import assert_help_runs
 from rev_msgs_py.joint_state import build_joint_state
-from rev_ros.nodes.ik_node import NODE_NAME, IkNodeConfig, _measured_gripper
+from rev_ros.nodes.ik_node import IkNodeConfig, _measured_gripper
 from rev_ros.paths import config_path
 from rev_ros.arm.servo import ServoConfig
 
 YAML_PATH = config_path('nodes', 'ik_node.yaml')
-
-
-def _yaml_params():
-    with open(YAML_PATH) as f:
-        return yaml.safe_load(f)[NODE_NAME]['ros__parameters']
-
-
-def test_yaml_mirrors_dataclass_one_to_one():
-    params = _yaml_params()
-    defaults = IkNodeConfig()
-    assert set(params) == {f.name for f in dataclasses.fields(IkNodeConfig)}
-    for name, value in params.items():
-        default = getattr(defaults, name)
-        expected = list(default) if isinstance(default, tuple) else default
-        assert value == expected, name
-        assert type(value) is type(expected), f'{name}: YAML type differs from the default'
 
 
 def test_servo_config_follows_node_config():

@@ -6,7 +6,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ['rev_core', 'rev_msgs_py', 'rev_ros', 'sim_bridge', 'test', 'benchmarks', 'launch', 'setup.py']
+PACKAGES = ['rev_core', 'rev_msgs_py', 'rev_runtime', 'rev_ros', 'sim_bridge', 'test', 'benchmarks', 'launch',
+            'setup.py']
 
 
 @pytest.mark.linter

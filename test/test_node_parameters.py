@@ -7,18 +7,13 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 
-from rev_ros.nodes.ik_node import IkNodeConfig
 from rev_msgs_py.params import declare_from_dataclass, field_descriptions, watch_parameters
-from rev_ros.nodes.policy_config import PolicyNodeConfig
-from rev_ros.nodes.recorder_node import RecorderConfig
-from rev_ros.nodes.referring_point_publisher import ReferringPointPublisherConfig
-from sim_bridge.bridge_config import SimBridgeConfig
+from rev_ros.cli.config_files import node_parameters
 
 pytestmark = pytest.mark.ros
 
 
-@pytest.mark.parametrize('config_type', [IkNodeConfig, PolicyNodeConfig, RecorderConfig,
-                                         ReferringPointPublisherConfig, SimBridgeConfig])
+@pytest.mark.parametrize('config_type', [p.config for p in node_parameters()], ids=lambda t: t.__name__)
 def test_every_parameter_has_a_description(config_type):
     described = field_descriptions(config_type)
     missing = [f.name for f in dataclasses.fields(config_type) if not described.get(f.name)]

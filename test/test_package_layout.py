@@ -1,4 +1,4 @@
-"""The folder layout tells the architecture (issue 14): no loose modules in rev_ros/ besides the
+"""The folder layout tells the architecture: no loose modules in rev_ros/ besides the
 allowed few, and no module imports the command-line layer (rev_ros.cli) except the CLI itself."""
 import ast
 from pathlib import Path
@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ('rev_core', 'rev_msgs_py', 'sim_bridge', 'rev_ros')
+PACKAGES = ('rev_core', 'rev_msgs_py', 'rev_runtime', 'sim_bridge', 'rev_ros')
 LOOSE_ALLOWED = {'__init__.py', 'paths.py'}
 
 pytestmark = pytest.mark.linter
@@ -45,9 +45,11 @@ def test_nothing_outside_the_cli_imports_the_cli():
 
 
 def test_lower_layers_do_not_import_upper_ones():
-    """rev_core and rev_msgs_py import no project layer above them; sim_bridge not rev_ros."""
-    forbidden = {'rev_core': ('rev_ros', 'sim_bridge', 'rev_msgs_py', 'rclpy', 'pybullet'),
-                 'rev_msgs_py': ('rev_ros', 'sim_bridge', 'rev_core'),
+    """rev_core, rev_msgs_py and rev_runtime import no project layer above them (the wire layer not
+    even the runtime: no executors, no spinning); sim_bridge not rev_ros."""
+    forbidden = {'rev_core': ('rev_ros', 'sim_bridge', 'rev_msgs_py', 'rev_runtime', 'rclpy', 'pybullet'),
+                 'rev_msgs_py': ('rev_ros', 'sim_bridge', 'rev_core', 'rev_runtime'),
+                 'rev_runtime': ('rev_ros', 'sim_bridge', 'rev_core', 'pybullet', 'torch'),
                  'sim_bridge': ('rev_ros',)}
     offenders = []
     for package, banned in forbidden.items():

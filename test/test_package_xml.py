@@ -1,4 +1,4 @@
-"""package.xml declares every package the code imports (issue 13): each third-party import of the
+"""package.xml declares every package the code imports: each third-party import of the
 shipped packages maps to an exec_depend, or to the documented pip-only list."""
 import ast
 import re
@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-SHIPPED = ('rev_core', 'rev_msgs_py', 'rev_ros', 'sim_bridge', 'launch')
-OWN = {'rev_core', 'rev_msgs_py', 'rev_ros', 'sim_bridge'}
+SHIPPED = ('rev_core', 'rev_msgs_py', 'rev_runtime', 'rev_ros', 'sim_bridge', 'launch')
+OWN = {'rev_core', 'rev_msgs_py', 'rev_runtime', 'rev_ros', 'sim_bridge'}
 # Python module -> rosdep key, where they differ.
 ROSDEP_KEY = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml', 'cv2': 'python3-opencv',
               'matplotlib': 'python3-matplotlib', 'tqdm': 'python3-tqdm', 'pytest': 'python3-pytest'}

@@ -1,22 +1,9 @@
-"""config/nodes/policy_node.yaml mirrors PolicyNodeConfig field for field, and the helpers
-that validate referring points behave as documented."""
-import dataclasses
-
+"""The helpers of PolicyNodeConfig that validate referring points behave as documented
+(config/nodes/policy_node.yaml itself is generated: test_config_dump.py)."""
 import numpy as np
 import pytest
-import yaml
 
 from rev_ros.nodes.policy_config import PolicyNodeConfig, check_workspace, known_frames
-from rev_ros.paths import config_path
-
-
-def test_yaml_mirrors_dataclass():
-    raw = yaml.safe_load(config_path('nodes', 'policy_node.yaml').read_text())
-    params = raw['policy_node']['ros__parameters']
-    defaults = PolicyNodeConfig()
-    assert set(params) == {f.name for f in dataclasses.fields(defaults)}
-    for name, value in params.items():
-        assert value == getattr(defaults, name), name
 
 
 def test_workspace_check():

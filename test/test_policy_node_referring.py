@@ -414,6 +414,45 @@ def test_9_a_jump_of_the_measured_arm_restarts_from_the_measured_pose(user):
         'the policy kept its old plan after the arm jumped'
 
 
+
+def test_9b_a_point_while_ik_node_resyncs_is_planned_during_the_hold(user):
+    """After a jump (a /sim/reset under a live stream) no target goes out until ik_node has ramped
+    its command to the measured joints. A point published meanwhile gets its plan (rev/anchors)
+    during that hold, not once it is over, and the stream resumes from the measured pose. The
+    test plays ik_node's 'resyncing' for as long as it likes, so nothing here is a race."""
+    from rev_msgs_py.status import make_status
+    from rev_ros.arm.kinematics import PiperKinematics
+    _proc, fake = user
+    fake.q = np.asarray(robot.HOME_Q, dtype=float)
+    _restart(fake)
+    assert fake.spin_until(lambda: _values(fake).get('state') == 'running', 10.0), _values(fake)
+    fake.spin_for(0.5)
+    ik_pub = fake.node.create_publisher(DiagnosticStatus, topics.IK_STATUS, qos.LATCHED)
+    word = [None]  # what the played ik_node says, every 0.1 s (None: nothing yet)
+    timer = fake.node.create_timer(0.1, lambda: word[0] and ik_pub.publish(
+        make_status('ik_node', 'warn', word[0], {'status': word[0]})))
+    try:
+        fake.q = np.array([0.4, 1.0, -1.0, 0.0, 1.0, 0.0])  # teleported, as /sim/reset does
+        assert fake.spin_until(lambda: _values(fake).get('state') == 'holding_arm_jumped', 5.0), _values(fake)
+        word[0] = 'resyncing'  # ik_node ramps its command to the measured joints
+        assert fake.spin_until(lambda: _values(fake).get('state') == 'holding_arm_resyncing', 5.0), _values(fake)
+        t0 = time.monotonic()
+        point = np.array([0.26, 0.08, 0.24])
+        fake.point_pub.publish(make_point_stamped(point))
+        assert fake.spin_until(lambda: fake.anchors_through(point, t0), 4.0), \
+            'the plan for a point published during the resync waited for the hold to end'
+        assert fake.targets_since(t0) == 0 and _values(fake).get('state') == 'holding_arm_resyncing'
+        word[0] = 'holding'  # ik_node's ramp is over
+        t1 = time.monotonic()
+        assert fake.spin_until(lambda: fake.targets_since(t1) >= 5, 10.0), 'the stream did not resume'
+    finally:  # the publisher stays ('holding' latched): without one ik_node is gone for the later tests
+        word[0] = 'holding'
+        fake.spin_for(0.2)
+        fake.node.destroy_timer(timer)
+    tcp = PiperKinematics().fk(fake.q).as_vector()[:3]
+    assert np.linalg.norm(fake.target_positions(t1)[0] - tcp) < 0.03, 'resumed from the old pose'
+
+
 def _planner_children(pid, module=b'planner_process'):
     """Pids of the planner (or `module`) processes whose parent is `pid`."""
     found = []

@@ -1,11 +1,11 @@
-"""rev_msgs_py.polled: a subscription the executor never runs, read by take_all over real DDS."""
+"""rev_runtime.polled: a subscription the executor never runs, read by take_all over real DDS."""
 import time
 
 import pytest
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Int32
 
-from rev_msgs_py.polled import PolledSubscription
+from rev_runtime.polled import PolledSubscription
 
 
 @pytest.fixture

@@ -1,28 +1,9 @@
-"""recorder_node configuration: YAML mirrors RecorderConfig, --help needs no ROS, bad values are refused."""
-import dataclasses
-
+"""recorder_node configuration: --help needs no ROS, bad values are refused."""
 import numpy as np
 import pytest
-import yaml
 
 from helpers.processes import assert_help_runs
-from rev_ros.nodes.recorder_node import NODE_NAME, RecorderConfig, camera_matrix
-from rev_ros.paths import config_path
-
-YAML_PATH = config_path('nodes', 'recorder.yaml')
-
-
-def yaml_params():
-    return yaml.safe_load(YAML_PATH.read_text())[NODE_NAME]['ros__parameters']
-
-
-def test_yaml_mirrors_dataclass_one_to_one():
-    params, defaults = yaml_params(), RecorderConfig()
-    assert set(params) == {f.name for f in dataclasses.fields(RecorderConfig)}
-    for name, value in params.items():
-        default = getattr(defaults, name)
-        expected = list(default) if isinstance(default, tuple) else default
-        assert value == expected and type(value) is type(expected), name
+from rev_ros.nodes.recorder_node import RecorderConfig, camera_matrix
 
 
 def test_help_exits_zero_without_ros():

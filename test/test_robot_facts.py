@@ -1,14 +1,13 @@
-"""rev_ros/robot.py agrees with config/piper.yaml and with config/robots/piper.urdf (via Pinocchio)."""
+"""rev_ros/arm/robot.py agrees with config/robots/piper.urdf (via Pinocchio); config/piper.yaml is
+generated from it (test_config_dump.py)."""
 import xml.etree.ElementTree as ET
 
 import numpy as np
 import pinocchio as pin
 import pytest
-import yaml
 
 from rev_ros.arm import robot
 from rev_ros.arm.kinematics import PiperKinematics
-from rev_ros.paths import config_path
 
 # Vendor position limits of joint1..joint6 (reference/piper/FACTS.md); ours may only be tighter.
 VENDOR_LOWER = np.array([-2.618, 0.0, -2.967, -1.832, -1.22, -3.14])
@@ -16,26 +15,13 @@ VENDOR_UPPER = np.array([2.618, 3.14, 0.0, 1.832, 1.22, 3.14])
 
 
 @pytest.fixture(scope='module')
-def facts():
-    with open(config_path('piper.yaml')) as f:
-        return yaml.safe_load(f)
-
-
-@pytest.fixture(scope='module')
 def full_model():
     return pin.buildModelFromUrdf(str(robot.urdf_path()))
 
 
-def test_yaml_mirrors_robot_module(facts):
-    assert config_path(facts['urdf']) == robot.urdf_path()
-    assert facts['base_frame'] == robot.BASE_FRAME == robot.base_link_name()
-    assert facts['tcp_frame'] == robot.TCP_FRAME == robot.end_effector_name()
-    assert facts['flange_frame'] == robot.FLANGE_FRAME
-    assert tuple(facts['arm_joints']) == robot.ARM_JOINTS and robot.joint_names() == list(robot.ARM_JOINTS)
-    assert tuple(facts['finger_joints']) == robot.FINGER_JOINTS
-    assert tuple(facts['driver_joint_names']) == robot.DRIVER_JOINT_NAMES
-    assert facts['gripper_range_m'] == [robot.GRIPPER_MIN_M, robot.GRIPPER_MAX_M]
-    np.testing.assert_array_equal(facts['home_q_rad'], robot.HOME_Q)
+def test_helpers_name_the_module_constants():
+    assert robot.base_link_name() == robot.BASE_FRAME and robot.end_effector_name() == robot.TCP_FRAME
+    assert robot.joint_names() == list(robot.ARM_JOINTS) and robot.urdf_path().is_file()
 
 
 def test_arm_limits_match_urdf():

@@ -22,12 +22,10 @@ def _assert_within(limits, qs, lower, upper):
         assert np.all(np.abs(values).max(axis=0) <= np.asarray(bound) * 1.02 + 1e-6)
 
 
-def test_limits_file_mirrors_dataclass_and_urdf():
+def test_limits_stay_below_the_urdf_and_are_validated():
     limits = load_motion_limits()
     assert limits.dof == 6
     assert np.all(np.asarray(limits.max_velocity) <= robot.ARM_MAX_VELOCITY)
-    assert set(MotionLimits.__dataclass_fields__) == {
-        'max_velocity', 'max_acceleration', 'max_jerk', 'position_margin'}
     with pytest.raises(ValueError):
         MotionLimits(max_velocity=(1.0,) * 6, max_acceleration=(1.0,) * 5, max_jerk=(1.0,) * 6)
 

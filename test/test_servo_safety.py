@@ -136,16 +136,3 @@ def test_clamp_gripper():
     assert clamp_gripper(0.03) == pytest.approx(0.03)
     with pytest.raises(ValueError):
         clamp_gripper(float('nan'))
-
-
-def test_interfaces_md_argument_order_is_accepted(kin):
-    servo = ArmServo(ServoConfig(rate_hz=RATE_HZ), kin)
-    servo.reset(robot.HOME_Q)
-    pose7 = kin.fk(robot.HOME_Q + 0.05).as_vector()
-    servo.set_target(pose7, stamp_s=0.0)
-    new_order = [servo.update(k / RATE_HZ).q for k in range(20)]
-    servo.reset(robot.HOME_Q)
-    servo.set_target(pose7, stamp_s=0.0)
-    legacy = [servo.update(robot.HOME_Q, k / RATE_HZ).q for k in range(20)]  # update(q_measured, now)
-    np.testing.assert_allclose(new_order, legacy)
-    assert np.abs(new_order[-1] - robot.HOME_Q).max() > 1e-4

@@ -4,14 +4,14 @@ import subprocess
 import sys
 import time
 
-from rev_ros.nodes.params import DESTROY_TIMEOUT_S
+from rev_ros.nodes.runner import DESTROY_TIMEOUT_S
 
 CODE = '''
 import threading, types
-from rev_ros.nodes import params
+from rev_ros.nodes import runner
 hang = {hang}
 node = types.SimpleNamespace(destroy_node=(threading.Event().wait if hang else (lambda: print("destroyed"))))
-params._shutdown_quietly("demo", node, lambda _n: print("on_exit ran", flush=True))
+runner._shutdown_quietly("demo", node, lambda _n: print("on_exit ran", flush=True))
 print("returned", flush=True)
 '''
 

@@ -191,19 +191,6 @@ def test_help_exits_without_ros():
     assert out.returncode == 0 and 'joint_ctrl_single' in out.stdout and 'camera_hz' in out.stdout
 
 
-def test_params_yaml_mirrors_config():
-    import dataclasses
-
-    import yaml
-
-    from sim_bridge.bridge_config import SimBridgeConfig
-    from sim_bridge.files import config_file
-    with open(config_file('nodes', 'sim_bridge.yaml'), encoding='utf-8') as f:
-        params = yaml.safe_load(f)['sim_bridge_node']['ros__parameters']
-    assert SimBridgeConfig(**params) == SimBridgeConfig()
-    assert set(params) == {f.name for f in dataclasses.fields(SimBridgeConfig)}
-
-
 def test_realsense_like_camera_streams():
     """640 x 480 colour as rgb8 and png CompressedImage on <topic>/compressed, 16UC1 mm depth and
     a camera_info of that size, rendered by the child process; the centre square fitted to

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from sim_bridge.command import CommandError, check_command
-from sim_bridge.sim_config import SimConfig, load_sim_config
 from sim_bridge.tasks import TaskConfig, load_task, task_names
 from sim_bridge.world import SimWorld
 
@@ -18,10 +17,6 @@ def worlds():
     yield ws
     for w in ws.values():
         w.close()
-
-
-def test_sim_yaml_mirrors_dataclass():
-    assert load_sim_config() == SimConfig()
 
 
 @pytest.mark.parametrize('name', TASKS)

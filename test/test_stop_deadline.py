@@ -1,5 +1,5 @@
 """A node whose clean-up hangs still ends after SIGINT (stacks printed, exit 1); SIGUSR1 prints
-the stacks of a running node, which goes on and then stops cleanly (rev_msgs_py.stop_watch).
+the stacks of a running node, which goes on and then stops cleanly (rev_runtime.stop_watch).
 
 Each case runs a real rclpy node through run_node in its own process and signals it from here.
 """
@@ -14,7 +14,7 @@ import pytest
 NODE_SCRIPT = """
 import sys, threading
 from rclpy.node import Node
-from rev_ros.nodes.params import run_node
+from rev_ros.nodes.runner import run_node
 
 class Stuck(Node):
     def __init__(self):

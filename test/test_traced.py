@@ -112,3 +112,26 @@ def test_warm_up_traces_everything_and_changes_nothing_the_episode_sees():
     for ref, img in zip(plain, images):
         np.testing.assert_array_equal(pol.step(Observation(image=img, tcp_pose=pose, gripper=0.0)).anchors,
                                       ref.anchors)
+
+
+def test_after_warm_up_no_step_traces_a_network_or_runs_a_trace_for_its_first_or_second_time(monkeypatch):
+    """A trace is made on a signature's first call and optimised on its second: both make that
+    step slow (the node's first plain step paid for the GDH batch of one, which its warm-up never
+    ran). After warm_up, a step through a new point and plain steps use only signatures the
+    warm-up ran at least twice."""
+    from rev_core import traced
+    calls = {}
+    real = TracedCall.__call__
+
+    def counted(self, *args):
+        key = (type(self.module).__name__, traced.signature(args))
+        calls[key] = calls.get(key, 0) + 1
+        return real(self, *args)
+    monkeypatch.setattr(TracedCall, '__call__', counted)
+    pol = RevPolicy.from_checkpoint(CKPT, seed=3)
+    pol.warm_up()
+    warmed = dict(calls)
+    assert {n for n, _ in warmed} >= {type(getattr(pol.model, m)).__name__ for m in ('encoder', 'tpp', 'gdh', 'ldh')}
+    assert all(count >= 2 for count in warmed.values()), warmed
+    _episode_steps(pol, 4)  # TPP for two points, then plain steps
+    assert set(calls) <= set(warmed), set(calls) - set(warmed)

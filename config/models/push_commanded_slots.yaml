@@ -1,6 +1,6 @@
 # push: commanded labels (config/models/push_commanded.yaml, the pick_place and lift recipe)
 # with the referring actions kept out of the push (recipe.referring_slots, as in
-# config/models/push_slots.yaml). Issue 10 attempt.
+# config/models/push_slots.yaml), an attempt at a better push.
 encoder:
   image_size: 128
 train:

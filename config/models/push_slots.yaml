@@ -1,4 +1,4 @@
-# push with the referring actions kept out of the push (beyond the bundled push recipe; issue 10):
+# push with the referring actions kept out of the push (beyond the bundled push recipe):
 # config/models/push.yaml plus recipe.referring_slots. The expert pushes the block over fine steps
 # 54-96 (anchors 6.75-12 at N2 = 9); with the 16-step blend window a referring action at
 # anchor 6..13 shifts the push start or the push itself in the training trajectory (a push that

@@ -1,6 +1,6 @@
 # push, privileged-state DIAGNOSTIC (never bundled): config/models/push.yaml with the camera
 # replaced by the simulator's object pose and goal centre (encoder.type: state), to bound what
-# the heads reach on push at this training budget (issue 10).
+# the heads reach on push at this training budget.
 encoder:
   type: state
   image_size: 128

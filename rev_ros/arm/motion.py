@@ -32,13 +32,15 @@ _BRAKE_SAMPLES = 9  # points checked along a braking trajectory (incl. its end)
 
 @dataclass
 class MotionLimits:
-    """Per-joint kinematic limits of the commanded stream (mirrored by config/motion_limits.yaml).
+    """Per-joint kinematic limits of the commanded stream (config/motion_limits.yaml is generated
+    from them by `rev config dump`).
 
     Args:
-        max_velocity: (6,) rad/s, no higher than the URDF's velocity limits.
-        max_acceleration: (6,) rad/s^2.
+        max_velocity: (6,) joint1..joint6 speed limits, rad/s, below the URDF's velocity limits for a
+            calm, realistic arm.
+        max_acceleration: (6,) rad/s^2; with max_jerk the arm reaches full speed smoothly, without jolts.
         max_jerk: (6,) rad/s^3.
-        position_margin: rad kept free at each joint limit for commanded positions.
+        position_margin: kept free inside each joint limit for commanded positions, rad.
     """
 
     max_velocity: tuple = (1.5, 1.5, 1.5, 2.0, 2.0, 2.5)

@@ -1,9 +1,10 @@
-"""AgileX PiPER facts in one place (mirrored by config/piper.yaml).
+"""AgileX PiPER facts in one place (config/piper.yaml is generated from them by `rev config dump`).
 
 Units: joint angles in rad, gripper opening in m (both fingers together, 0 .. 0.08).
 """
 import numpy as np
 
+from rev_msgs_py import topics
 from rev_ros.paths import config_path
 
 ARM_JOINTS = ('joint1', 'joint2', 'joint3', 'joint4', 'joint5', 'joint6')
@@ -11,8 +12,8 @@ FINGER_JOINTS = ('joint7', 'joint8')
 # The vendor driver publishes joint_states_single with 0-based names (joint0..joint6, last = gripper).
 DRIVER_JOINT_NAMES = ('joint0', 'joint1', 'joint2', 'joint3', 'joint4', 'joint5', 'joint6')
 GRIPPER_JOINT = 'gripper'
-BASE_FRAME = 'base_link'
-TCP_FRAME = 'tcp'
+BASE_FRAME = topics.BASE_FRAME
+TCP_FRAME = topics.TCP_FRAME
 FLANGE_FRAME = 'link6'
 GRIPPER_MIN_M = 0.0
 GRIPPER_MAX_M = 0.08

@@ -327,20 +327,16 @@ class ArmServo:
             return STATUS_NEAR_SINGULARITY, 'IK goal near a singularity (damped)'
         return STATUS_OK, ''
 
-    def update(self, now_s, q_measured=None) -> ServoCommand:
-        """Advance one cycle (call at cfg.rate_hz).
+    def update(self, now_s) -> ServoCommand:
+        """Advance one cycle (call at cfg.rate_hz). The servo integrates its own jerk-limited
+        state, so it takes no measured joints; reset() resyncs it to them.
 
         Args:
-            now_s: current time, s (same clock as the target stamps). For the INTERFACES.md
-                order `update(q_measured6, now_s)` the two arguments are swapped back.
-            q_measured: (6,) measured joints, rad; accepted for interface compatibility, not
-                used (the servo integrates its own jerk-limited state; call reset() to resync).
+            now_s: current time, s (same clock as the target stamps).
 
         Returns:
             ServoCommand for this cycle.
         """
-        if np.ndim(now_s) > 0:  # legacy order update(q_measured, now_s)
-            now_s, q_measured = q_measured, now_s
         now_s = float(now_s)
         stale = (self.last_stamp is None or now_s - self.last_stamp > self.cfg.target_timeout_s
                  or self._source_lost is not None)

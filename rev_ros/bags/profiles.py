@@ -19,6 +19,7 @@ from pathlib import Path
 
 import yaml
 
+from rev_msgs_py import topics
 from rev_ros.bags import layout
 
 JOINT_STATES, JOINT_COMMANDS, COLOR, DEPTH = 'joint_states', 'joint_commands', 'color', 'depth'
@@ -63,7 +64,7 @@ class BagProfile:
     name: str
     streams: dict = field(default_factory=dict)
     joint_names: str = 'auto'
-    base_frame: str = 'base_link'
+    base_frame: str = topics.BASE_FRAME
     calibration: str | None = None
     description: str = ''
     path: str = ''
@@ -125,7 +126,7 @@ def profile_from_dict(data: dict, name: str = '', path: str = '') -> BagProfile:
         calibration = str((Path(path).parent / calibration).resolve())
     return BagProfile(name=str(data.get('name') or name), streams=streams,
                       joint_names=str(data.get('joint_names', 'auto')),
-                      base_frame=str(data.get('base_frame', 'base_link')), calibration=calibration,
+                      base_frame=str(data.get('base_frame', topics.BASE_FRAME)), calibration=calibration,
                       description=str(data.get('description', '')), path=str(path))
 
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from rev_ros.arm import robot
 from rev_ros.bags import layout, messages
-from rev_ros.bags.bag_writer import BagWriter
+from rev_ros.bags.writer import BagWriter
 from rev_ros.rollout.episode_log import EpisodeLog
 
 JOINT_STATES = '/joint_states_single'

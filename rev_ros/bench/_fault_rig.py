@@ -81,7 +81,7 @@ class NodeProcess:
             return None
 
     def dump_stacks(self, wait_s: float = 1.0) -> None:
-        """Ask a running node for its threads' stacks (SIGUSR1, rev_msgs_py.stop_watch) into its log."""
+        """Ask a running node for its threads' stacks (SIGUSR1, rev_runtime.stop_watch) into its log."""
         if self.alive():
             self.proc.send_signal(signal.SIGUSR1)
             time.sleep(wait_s)

@@ -333,8 +333,8 @@ def _rest_time(states, stamps, t_kill: float):
 
     Rest is a position window (as a safe operating stop monitors it), not a speed: with the
     fingers holding a cube the velocities the simulator reports chatter (joint4 up to 0.06 rad/s
-    in a failed CI run, 2026-12-18), and the wrist slipped 3 mrad at 0.04 rad/s 0.9 s after the
-    kill in another, while ik_node's command had been at rest for 0.7 s.
+    in a failed CI run), and the wrist can slip a few mrad slowly after the kill while ik_node's
+    command is already at rest.
 
     Args:
         states: driver.rec.states, (receive time s, q, qd, gripper) each.

@@ -18,7 +18,7 @@ from rev_msgs_py import qos, topics
 from rev_ros.arm import robot
 from rev_ros.arm.kinematics import PiperKinematics
 from rev_ros.bench import _fault_messages as fm
-from rev_ros.nodes.params import run_node
+from rev_ros.nodes.runner import run_node
 
 RATE_HZ = 30.0
 

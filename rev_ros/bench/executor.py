@@ -1,5 +1,5 @@
 """Executor overhead: CPU a node spends per received message, EventsExecutor vs SingleThreadedExecutor,
-and a subscription the executor never wakes for ('polled': rev_msgs_py.polled, taken by the timer).
+and a subscription the executor never wakes for ('polled': rev_runtime.polled, taken by the timer).
 
 A publisher process sends sensor_msgs/JointState (7 joints) at `--rate` Hz, as the PiPER driver
 and sim_bridge_node do; for each executor kind a fresh subscriber process (one subscription
@@ -7,7 +7,7 @@ with an empty callback and a 30 Hz timer, spun the way the project's nodes spin:
 `spin_once(timeout_sec=0.1)` until stopped) runs `--seconds` after a 2 s warm-up, and reports
 the messages it took and its own CPU time (user + system) over that window; 'polled' spins a
 SingleThreadedExecutor and its 30 Hz timer takes every message waiting (depth 10). The figure per kind:
-CPU percent of one core and CPU microseconds per message. REV_EXECUTOR (rev_msgs_py.executors)
+CPU percent of one core and CPU microseconds per message. REV_EXECUTOR (rev_runtime.executors)
 selects the kind in the nodes.
 """
 import json
@@ -17,7 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-from rev_msgs_py.executors import EXECUTOR_KINDS
+from rev_runtime.executors import EXECUTOR_KINDS
 
 KINDS = EXECUTOR_KINDS + ('polled',)
 TOPIC = '/rev_bench_executor/joint_states'
@@ -49,13 +49,13 @@ def _publish(rate: float, seconds: float) -> None:
 def _subscribe(kind: str, seconds: float) -> None:
     import rclpy
     from sensor_msgs.msg import JointState
-    from rev_msgs_py.executors import make_executor
+    from rev_runtime.executors import make_executor
     rclpy.init()
     node = rclpy.create_node('rev_bench_executor_sub')
     count = [0]
     if kind == 'polled':
         from rev_msgs_py import qos
-        from rev_msgs_py.polled import PolledSubscription
+        from rev_runtime.polled import PolledSubscription
         polled = PolledSubscription(node, JointState, TOPIC, qos.STATE)
         node.create_timer(1.0 / 30.0, lambda: count.__setitem__(0, count[0] + len(polled.take_all())))
     else:

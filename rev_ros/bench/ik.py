@@ -116,7 +116,7 @@ def bench_ros(seconds: float, rate_hz: float, extra_params=()) -> dict:
     joint state per 20 ms (the arm at home) and records when each joint_ctrl_single arrives.
     """
     import rclpy
-    from rev_msgs_py.executors import make_executor
+    from rev_runtime.executors import make_executor
     from sensor_msgs.msg import JointState
 
     from rev_msgs_py import qos, topics

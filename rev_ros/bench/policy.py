@@ -17,8 +17,8 @@ sampled before it, alternating on the same machine.
 point-cloud path adds: a fresh model of the same config with that override merged (encoder.type
 points; the heads are the same size, their weights do not change the cost) and the policy
 under test run in alternating rounds in this one process, so both see the same machine; the
-figures are the two step medians and the median over rounds of their paired difference (issue 10: at most +3 ms, the points
-step under 25 ms). The points model's heads are untrained: it times the path, not a policy.
+figures are the two step medians and the median over rounds of their paired difference (target:
+at most +3 ms, the points step under 25 ms). The points model's heads are untrained: it times the path, not a policy.
 """
 import dataclasses
 import json
@@ -103,6 +103,9 @@ def bench_latency(policy, steps: int) -> dict:
     demo = make_demo(np.random.default_rng(0), image_size=128)
     rgb, depth = sim_frame()
     wall, cpu, first, stages = [], [], [], {}
+    # as policy_node does at start-up: without it the first step with a point traced TPP and the
+    # guard's GDH batch of two inside the timed loop (the worst TPP steps)
+    policy.warm_up(Observation(rgb, demo.tcp[0], 0.0, depth=depth))
     for _ in range(2):  # warm-up
         policy.reset(demo.tcp[0], demo.gripper[0])
         policy.step(Observation(rgb, demo.tcp[0], 0.0, depth=depth))

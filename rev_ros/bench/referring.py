@@ -3,7 +3,8 @@
 Starts sim_bridge_node, ik_node and policy_node over DDS (as `rev demo` does) and publishes
 `--points` new referring points (feasible via points of the scene, each more than 6 cm from
 the one before, so every one is a *new* point), `--per-episode` per episode (then /sim/reset +
-/rev/reset). For every point it measures, in this process (DDS delivery included):
+/rev/reset); with `--procedure reset`, each one 0.6-1.8 s after a /sim/reset + /rev/reset of
+its own (rev_ros.bench._referring_procedures). For every point it measures, in this process (DDS delivery included):
 
 * publish -> the first rev/anchors containing the point (within 1 mm), split at policy_node's
   stamp of the message and at its reception in this process's middleware,
@@ -20,7 +21,7 @@ the one before, so every one is a *new* point), `--per-episode` per episode (the
   streamed); the commanded closest approach and the rev/ik_status words are kept per point,
 
 and counts stale stops: each time rev/ik_status turns to `stale_target_stopping` (ik_node
-braking for want of targets; the holding reports after it are not counted). Targets (issue 12, idle machine):
+braking for want of targets; the holding reports after it are not counted). Targets (on an idle machine):
 anchors p95 <= 100 ms, gap <= 50 ms, executed within 5 cm in >= 98% and 1 cm in >= 90%.
 """
 import json
@@ -29,6 +30,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from rev_ros.bench import _referring_procedures as procedures
 
 
 def add_arguments(parser) -> None:
@@ -53,6 +56,7 @@ def add_arguments(parser) -> None:
                              'the closest approach is taken between samples); 0 = at the joint-state rate')
     parser.add_argument('--ik-param', action='append', default=[], metavar='NAME:=VALUE',
                         help='extra ik_node parameter (repeatable), e.g. spin_margin_s:=0.0')
+    procedures.add_arguments(parser)
 
 
 def _points(task_name: str, seed: int, count: int) -> list:
@@ -170,25 +174,13 @@ def _probe_threads_fifo(priority: int) -> str:
     return f'SCHED_FIFO {priority}'
 
 
-def _spin(executor, seconds=0.0, until=None, timeout=None):
-    end = time.monotonic() + (timeout if until is not None else seconds)
-    while time.monotonic() < end:
-        if until is not None and until():
-            return True
-        executor.spin_once(timeout_sec=0.01)
-    return until() if until is not None else True
-
-
-def _call(executor, client):
-    from rev_ros.nodes.services import call_trigger
-    return call_trigger(client, executor, timeout_s=30.0)
-
-
-def _measure_point(probe, point, t_pub, t_end, t_pub_wall=None) -> dict:
+def _measure_point(probe, point, t_pub, t_end, t_pub_wall=None, held=False) -> dict:
     """Figures of one point published at `t_pub` (monotonic s; `t_pub_wall` the system clock
     then): anchors_ms is split into anchors_stamped_ms (until policy_node stamped the message,
     its clock) and anchors_received_ms (until this process's middleware had it); the rest is
-    this process's executor."""
+    this process's executor. `held`: the stream was stopped at the publish (the arm side's
+    resync after a reset): resumed_ms says when it came back, and the gaps and stale stops are
+    taken from then on."""
     hits = [n for n, (t, a) in enumerate(probe.anchors) if t_pub <= t <= t_end
             and np.min(np.linalg.norm(a - point, axis=1)) < 1e-3]
     anchors = [probe.anchors[n] for n in hits]
@@ -198,7 +190,10 @@ def _measure_point(probe, point, t_pub, t_end, t_pub_wall=None) -> dict:
         stamped, received = probe.anchor_times[hits[0]]
         out['anchors_stamped_ms'] = 1000 * (stamped - t_pub_wall)
         out['anchors_received_ms'] = 1000 * (received - t_pub_wall) if np.isfinite(received) else None
-    window = [n for n, (t, _) in enumerate(probe.targets) if t_pub - 0.5 <= t <= t_end]
+    resumed = next((t for t, _ in probe.targets if t_pub <= t <= t_end), None) if held else None
+    out['held_at_publish'], out['resumed_ms'] = bool(held), None if resumed is None else 1000 * (resumed - t_pub)
+    start = t_pub - 0.5 if not held else (t_end if resumed is None else resumed)
+    window = [n for n, (t, _) in enumerate(probe.targets) if start <= t <= t_end]
     targets = [probe.targets[n] for n in window]
     stamps = np.array([probe.target_stamps[n] for n in window])
     out['max_stamp_gap_ms'] = float(1000 * np.max(np.diff(stamps))) if len(stamps) > 1 else None
@@ -218,7 +213,7 @@ def _measure_point(probe, point, t_pub, t_end, t_pub_wall=None) -> dict:
     out['max_gap_ms'] = float(1000 * np.max(np.diff(times))) if len(times) > 1 else None
     tcp = np.array([p for t, p in probe.tcp if t_pub <= t <= t_end])
     out['closest_cm'] = float(100 * closest_on_path(tcp, point)) if len(tcp) else None
-    out['stale_stops'] = sum(1 for t in stale_stop_times(probe.ik_codes) if t_pub <= t <= t_end)
+    out['stale_stops'] = sum(1 for t in stale_stop_times(probe.ik_codes) if max(t_pub, start) <= t <= t_end)
     cmd = np.array([p for _, p in targets])
     out['commanded_closest_cm'] = float(100 * np.min(np.linalg.norm(cmd - point, axis=1))) if len(cmd) else None
     out['ik_statuses'] = sorted({text for t, text, _ in probe.ik if t_pub <= t <= t_end})
@@ -266,18 +261,18 @@ def _approach_timing(targets, tcp, point, t_pub) -> dict:
     return out
 
 
-def _dry_ticks(probe) -> int:
-    """policy_node's count of stream ticks with no target queued while a plan was coming."""
-    return int(probe.policy.get('dry_ticks', 0) or 0)
-
-
-def _passed(probe) -> bool:
-    return 'True' in str(probe.policy.get('passed', ''))
+def _print_row(count: int):
+    def report(n: int, r: dict) -> None:
+        held = f', held at the publish (resumed {r["resumed_ms"]} ms)' if r.get('held_at_publish') else ''
+        print(f'[bench referring] {n + 1}/{count}: anchors {r["anchors_ms"]} ms, first target '
+              f'{r["first_target_ms"]} ms, gap {r["max_gap_ms"]} ms, stale stops {r["stale_stops"]}, '
+              f'closest {r["closest_cm"]} cm{held}', flush=True)
+    return report
 
 
 def _summary(rows, load) -> dict:
     def pct(key, q):
-        vals = [r[key] for r in rows if r[key] is not None]
+        vals = [r[key] for r in rows if r.get(key) is not None]
         return float(np.percentile(vals, q)) if vals else None
     closest = np.array([r['closest_cm'] for r in rows if r['closest_cm'] is not None])
     gaps = [r['max_gap_ms'] for r in rows if r['max_gap_ms'] is not None]
@@ -301,6 +296,9 @@ def _summary(rows, load) -> dict:
         'closest_cm_median': float(np.median(closest)) if len(closest) else None,
         'closest_cm_max': float(np.max(closest)) if len(closest) else None,
         'stale_target_stops': sum(r['stale_stops'] for r in rows),
+        'reset_stale_stops': sum(r.get('reset_stale_stops', 0) for r in rows),
+        'held_at_publish': sum(bool(r.get('held_at_publish')) for r in rows),
+        'resumed_ms': {'median': pct('resumed_ms', 50), 'p95': pct('resumed_ms', 95), 'max': pct('resumed_ms', 100)},
         'dry_ticks': sum(r.get('dry_ticks', 0) for r in rows),
         'points_with_dry_ticks': sum(r.get('dry_ticks', 0) > 0 for r in rows), 'load_average': load,
     }
@@ -309,8 +307,8 @@ def _summary(rows, load) -> dict:
 def run(args) -> int:
     """Run `rev bench referring`; prints the figures and writes them to args.out."""
     import rclpy
-    from rev_msgs_py.executors import make_executor
-    from rev_msgs_py.geometry import make_point_stamped
+    from rev_runtime.executors import make_executor
+    from rev_ros.bench._referring_procedures import _spin, run_points
     from rev_ros.demo.episode import NODES
     from rev_ros.demo.processes import NodeProcesses, ros_env
     from rev_ros.paths import checkpoint_path
@@ -340,24 +338,8 @@ def run(args) -> int:
                 procs.check_alive()
                 raise TimeoutError('the nodes did not come up in 120 s')
             probe_scheduling = _probe_threads_fifo(args.probe_priority)
-            for n, point in enumerate(points):
-                procs.check_alive()
-                if n % args.per_episode == 0 or probe.policy.get('state') == 'done':
-                    if n % args.per_episode == 0:
-                        _call(executor, probe.sim_reset)
-                        _spin(executor, 0.5)
-                    _call(executor, probe.policy_reset)
-                    _spin(executor, 1.0)
-                t_pub, t_pub_wall, dry_before = time.monotonic(), time.time(), _dry_ticks(probe)
-                probe.point_pub.publish(make_point_stamped(point))
-                _spin(executor, 0.3)
-                _spin(executor, until=lambda: _passed(probe), timeout=args.point_timeout)
-                _spin(executor, args.settle)
-                rows.append(_measure_point(probe, point, t_pub, time.monotonic(), t_pub_wall))
-                rows[-1]['dry_ticks'] = _dry_ticks(probe) - dry_before
-                r = rows[-1]
-                print(f'[bench referring] {n + 1}/{len(points)}: anchors {r["anchors_ms"]} ms, first target '
-                      f'{r["first_target_ms"]} ms, gap {r["max_gap_ms"]} ms, closest {r["closest_cm"]} cm', flush=True)
+            rows = run_points(executor, probe, procs, points, args,
+                              lambda *a: _measure_point(probe, *a), _print_row(len(points)))
             codes = procs.stop()
     finally:
         executor.shutdown()
@@ -372,6 +354,9 @@ def run(args) -> int:
     summary['ik_stale_reports'] = stale_reports(out.parent / 'referring_logs' / 'ik_node.log')
     summary['ik_params'] = list(args.ik_param)
     summary['probe_scheduling'] = probe_scheduling
+    summary['procedure'] = args.procedure
+    if args.procedure == 'reset':
+        summary['reset_wait_s'] = sorted(args.reset_wait)
     out.write_text(json.dumps({'summary': summary, 'points': rows}, indent=2))
     print(json.dumps(summary, indent=2))
     print(f'[bench referring] wrote {out}')

@@ -1,10 +1,11 @@
 """`rev demo`: the README's main job.
 
-Starts sim_bridge_node, ik_node and policy_node as separate processes talking over DDS, resets
-the task, publishes a referring point part-way through (a planner stand-in: a via-point sampled
-as in the paper's appendix), runs the episode, prints whether the task succeeded and how close
-the tcp came to the point, and writes an MP4 of the camera view and a PNG of the tcp path.
-Every process is shut down cleanly, also on Ctrl-C. The orchestration lives in
+Rolls the policy out once in process without a point (the unsteered path), then starts
+sim_bridge_node, ik_node, policy_node (and image_click_to_point) as separate processes talking over
+DDS, resets the task and publishes a referring point part-way through (a planner stand-in: the
+seed's `detour` point, which the unsteered path misses by >= 8 cm). It prints both distances to
+the point and both task outcomes, and writes an MP4 of the camera view and a PNG of both tcp
+paths. Every process is shut down cleanly, also on Ctrl-C. The orchestration lives in
 `rev_ros.demo.episode`; this module only parses the arguments.
 """
 
@@ -16,7 +17,10 @@ def add_parser(sub):
     p.add_argument('--seed', type=int, default=1000, help='scene seed (held out from training)')
     p.add_argument('--checkpoint', default='', help='checkpoint directory (default: the bundled one)')
     p.add_argument('--point-delay', type=float, default=0.3, help='seconds after the start to publish the point')
+    p.add_argument('--point', choices=('detour', 'via'), default='detour',
+                   help='detour: a point the unsteered path misses by >= 8 cm; via: the -via task\'s Gaussian point')
     p.add_argument('--no-point', action='store_true', help='run the plain task without a referring point')
+    p.add_argument('--no-click', action='store_true', help='do not start image_click_to_point')
     p.add_argument('--timeout', type=float, default=60.0, help='seconds before the episode is abandoned')
     p.add_argument('--out', default='out/demo', help='directory for demo.mp4, tcp_path.png, result.json, logs/')
     p.set_defaults(func=run)

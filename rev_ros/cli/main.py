@@ -8,7 +8,7 @@ import importlib
 import os
 import sys
 
-SUBCOMMANDS = ('info', 'demo', 'record_demos', 'train', 'eval', 'report', 'bench', 'bags')
+SUBCOMMANDS = ('info', 'demo', 'record_demos', 'train', 'eval', 'report', 'bench', 'bags', 'config')
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,5 +1,6 @@
-"""The `rev demo` main job over DDS: start the three nodes, run one episode with a referring
-point published part-way (a planner stand-in), write the video, plot and result.
+"""The `rev demo` main job: the unsteered episode of the seed first (in process, `demo.scene`),
+then the three nodes over DDS through one episode with the referring point published part-way (a
+planner stand-in); the video, plot and result show both paths (`demo.outputs`).
 
 `run_episode` is the episode orchestration shared by `rev demo` and `rev eval --ros`.
 Every process is shut down cleanly, also on Ctrl-C.
@@ -9,6 +10,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from rev_msgs_py import topics
+from rev_ros.demo.scene import UNSTEERED_SOURCE
 
 NODES = (
     ('sim_bridge_node', 'sim_bridge.node'),
@@ -90,37 +94,42 @@ def run_episode(args, observer, executor, procs, point):
     return time.monotonic() - start
 
 
-def write_outputs(args, observer, point, object_position, out: Path) -> dict:
-    from rev_ros.demo.artifacts import annotate_frame, min_distance, plot_path, write_video
-    from sim_bridge.camera import Camera
-    from sim_bridge.sim_config import load_sim_config
-    camera = Camera(load_sim_config().camera)
-    tcp = observer.tcp_path()
-    frames = [annotate_frame(rgb, camera.project, point if point is not None else None, anchors, k,
-                             tcp[:n] if n else None, text=f't={t - observer.frames[0][0]:.1f}s')
-              for t, rgb, n, anchors, k in observer.frames]
-    video = write_video(frames, out / 'demo.mp4') if frames else None
-    distance = min_distance(tcp, point) if point is not None and len(tcp) else None
-    success = observer.task_status.get('success_so_far', observer.task_status.get('success', 'False'))
-    task_ok = str(success).lower() == 'true'
-    plot = plot_path(tcp, out / 'tcp_path.png', point, object_position, observer.anchors,
-                     title=f'{args.task} seed {args.seed}: task {"succeeded" if task_ok else "failed"}'
-                     + (f', min distance to point {100 * distance:.1f} cm' if distance is not None else ''))
-    return {'task': args.task, 'seed': args.seed, 'task_success': task_ok,
-            'referring_point': None if point is None else point.tolist(),
-            'min_distance_m': distance, 'passed_point': None if distance is None else distance <= 0.05,
-            'video': str(video) if video else None, 'plot': str(plot), 'frames': len(frames)}
+def _scene(args, checkpoint):
+    """The DemoScene of the run (point and unsteered path), or a bare one with --no-point."""
+    from rev_ros.demo.scene import DemoScene, make_scene
+    if args.no_point:
+        return DemoScene(None, 'none', sample_via_point(args.task, args.seed)[1])
+    print(f'[rev demo] unsteered episode first (seed {args.seed}): {UNSTEERED_SOURCE}', flush=True)
+    scene = make_scene(args.task, args.seed, checkpoint, args.point)
+    outcome = 'SUCCESS' if scene.unsteered_task_success else 'FAILED'
+    print(f'[rev demo] unsteered: task {outcome}, misses the {scene.kind} point '
+          f'{np.round(scene.point, 3).tolist()} by {100 * scene.unsteered_miss_m:.1f} cm', flush=True)
+    return scene
+
+
+def _start_click(args, procs) -> None:
+    if args.no_click:
+        return
+    procs.start('image_click_to_point', 'rev_ros.nodes.image_click_to_point', [])
+    print(f'[rev demo] image_click_to_point runs: a click in `rqt_image_view /{topics.COLOR_IMAGE}` '
+          f'(mouse click box ticked) steers', flush=True)
 
 
 def run_demo(args) -> int:
-    """Run the demo (args: the `rev demo` namespace); returns 0 when it ran to the end (whatever the task outcome), 1 on errors."""
+    """Run the demo (args: the `rev demo` namespace); returns 0 when it ran to the end (whatever the
+    task outcome), 1 on errors."""
     import rclpy
-    from rev_msgs_py.executors import make_executor
     from rev_ros.demo.observer import DemoObserver
+    from rev_ros.demo.outputs import print_result, write_outputs
     from rev_ros.demo.processes import NodeProcesses, ros_env
+    from rev_runtime.executors import make_executor
     out = Path(args.out)
     checkpoint = _checkpoint(args, args.task)
-    point, object_position = (None, None) if args.no_point else sample_via_point(args.task, args.seed)
+    try:
+        scene = _scene(args, checkpoint)
+    except RuntimeError as err:
+        print(f'[rev demo] failed: {err}', flush=True)
+        return 1
     env = ros_env()
     print(f'[rev demo] ROS_DOMAIN_ID={env.get("ROS_DOMAIN_ID", "0 (default)")}, '
           f'discovery {env["ROS_AUTOMATIC_DISCOVERY_RANGE"]}; logs in {out / "logs"}', flush=True)
@@ -137,9 +146,11 @@ def run_demo(args) -> int:
         with NodeProcesses(out / 'logs', env) as procs:
             for name, module in NODES:
                 procs.start(name, module, ros_args[name])
-            wall = run_episode(args, observer, executor, procs, point)
+            _start_click(args, procs)
+            print('[rev demo] steered episode over DDS (three node processes)', flush=True)
+            wall = run_episode(args, observer, executor, procs, scene.point)
             codes = procs.stop()
-        result = write_outputs(args, observer, point, object_position, out)
+        result = write_outputs(args, observer, scene, out)
         result.update({'episode_wall_s': round(wall, 2), 'exit_codes': codes, 'checkpoint': str(checkpoint)})
     except KeyboardInterrupt:
         print('\n[rev demo] interrupted: all nodes stopped', flush=True)
@@ -154,15 +165,3 @@ def run_demo(args) -> int:
     (out / 'result.json').write_text(json.dumps(result, indent=2))
     print_result(result)
     return 0
-
-
-def print_result(result: dict) -> None:
-    print('[rev demo] ---------------- result ----------------')
-    print(f'  task {result["task"]} (seed {result["seed"]}): '
-          f'{"SUCCESS" if result["task_success"] else "FAILED"}')
-    if result['min_distance_m'] is not None:
-        verdict = 'passed through' if result['passed_point'] else 'missed'
-        print(f'  referring point {np.round(result["referring_point"], 3).tolist()}: '
-              f'min tcp distance {100 * result["min_distance_m"]:.1f} cm ({verdict}, tolerance 5 cm)')
-    print(f'  video: {result["video"]}\n  plot:  {result["plot"]}')
-    print(f'  nodes exited with {result["exit_codes"]}')

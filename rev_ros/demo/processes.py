@@ -51,10 +51,10 @@ class NodeProcesses:
     def stop(self, timeout_s: float = 5.0) -> dict:
         """Stop every node: SIGINT, wait, SIGTERM, wait, SIGKILL. Returns {name: exit code}.
 
-        The wait after SIGINT outlasts the nodes' own stop deadline (rev_msgs_py.stop_watch), so
+        The wait after SIGINT outlasts the nodes' own stop deadline (rev_runtime.stop_watch), so
         that a node whose clean-up hangs prints every thread's stack into its log and exits 1
         before it is killed; a clean stop takes well under a second, so nothing waits longer."""
-        from rev_msgs_py.stop_watch import STOP_DEADLINE_S
+        from rev_runtime.stop_watch import STOP_DEADLINE_S
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             alive = [p for p, _ in self.procs.values() if p.poll() is None]
             if not alive:

@@ -39,7 +39,7 @@ def to_line(o) -> str:
 
 def from_record(d: dict):
     """EpisodeOutcome from a journal record."""
-    from rev_ros.evaluation.harness import EpisodeOutcome
+    from rev_ros.evaluation.outcomes import EpisodeOutcome
     d = dict(d)
     d['tcp_path'] = np.asarray(d['tcp_path'], dtype=np.float32).reshape(-1, 3)
     d['points'] = np.asarray(d['points'], dtype=float).reshape(-1, 3)

@@ -1,6 +1,6 @@
 """`rev report`: results.json files of `rev eval` -> the README's Markdown table and figures.
 
-* `report.md`: one table over every results file (rows as `harness.markdown_table`), each
+* `report.md`: one table over every results file (rows as `markdown_table`), each
   block headed by its checkpoint, seeds, episodes per row and the command that made it.
 * `sur_repr.png`: SuR and RePR bars with their Wilson 95% intervals, per setting (groups) and
   method (bars), one panel pair per task.
@@ -16,10 +16,41 @@ from pathlib import Path
 
 import numpy as np
 
-from rev_ros.evaluation.harness import markdown_table, path_key
+from rev_ros.evaluation.outcomes import path_key
 
 PATHS_FILE = 'results_paths.npz'
 TRAJECTORIES_PER_METHOD = 10
+
+
+def _pct_ci(x, ci):
+    return '-' if x is None else f'{100 * x:.0f}% ({100 * ci[0]:.0f}-{100 * ci[1]:.0f})'
+
+
+def _failures(counts: dict, grasp_offset_m=None) -> str:
+    """'grasp 6 (2.1 cm) point 1': counts per failure, the mean tcp-object offset of the missed grasps."""
+    short = {'grasp_missed': 'grasp', 'dropped': 'drop', 'placed_outside_target': 'place', 'time_out': 'time',
+             'point_missed': 'point', 'other': 'other', 'error': 'error'}
+    parts = []
+    for k, v in counts.items():
+        extra = f' ({100 * grasp_offset_m:.1f} cm)' if k == 'grasp_missed' and grasp_offset_m is not None else ''
+        parts.append(f'{short.get(k, k)} {v}{extra}')
+    return ' '.join(parts) or '-'
+
+
+def markdown_table(rows) -> str:
+    """The rows as a Markdown table (RePR and SuR with their Wilson 95% intervals; failures as counts,
+    grasp misses with their mean tcp-object offset when the gripper closed)."""
+    lines = ['| task | setting | method | episodes | RePR (95% CI) | SuR (95% CI) | SmS | RMS jerk (m/s^3) '
+             '| mean min dist (cm) | failures |',
+             '|---|---|---|---:|---:|---:|---:|---:|---:|---|']
+    for r in rows:
+        sms = '-' if r['SmS'] is None or not np.isfinite(r['SmS']) else f'{r["SmS"]:.4f}'
+        dist = '-' if r['mean_min_distance_m'] is None else f'{100 * r["mean_min_distance_m"]:.1f}'
+        repr_ci, sur_ci = _pct_ci(r['RePR'], r.get('RePR_ci') or (0, 1)), _pct_ci(r['SuR'], r.get('SuR_ci') or (0, 1))
+        lines.append(f'| {r["task"]} | {r["setting"]} | {r["method"]} | {r["episodes"]} | {repr_ci} | {sur_ci} | '
+                     f'{sms} | {r["jerk"]:.2f} | {dist} | '
+                     f'{_failures(r.get("failures", {}), r.get("mean_grasp_miss_offset_m"))} |')
+    return '\n'.join(lines)
 
 
 def load_results(dirs) -> list[dict]:

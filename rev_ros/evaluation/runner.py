@@ -6,12 +6,12 @@ import sys
 import time
 from pathlib import Path
 
-from rev_ros.evaluation import harness as evaluation
-from rev_ros.evaluation.harness import METHODS, SETTINGS, default_grid
+from rev_core.summary import summarise
+from rev_ros.evaluation.episodes import run_in_process
+from rev_ros.evaluation.grid import DP_METHODS, METHODS, SETTINGS, default_grid
 from rev_ros.evaluation.journal import Journal, JournalMismatch
-
-
-PATHS_FILE = 'results_paths.npz'
+from rev_ros.evaluation.outcomes import EPSILON_M, FAILURES, outcome_records, save_paths
+from rev_ros.evaluation.report import PATHS_FILE, markdown_table
 
 
 def dp_checkpoint_for(args):
@@ -71,7 +71,7 @@ def evaluate(args) -> int:
     seeds = list(range(args.seed0, args.seed0 + args.episodes))
     dp_checkpoint = dp_checkpoint_for(args)
     grid = grid_from_args(args, dp_checkpoint is not None)
-    if dp_checkpoint is None and any(m in evaluation.DP_METHODS for m, _ in grid):
+    if dp_checkpoint is None and any(m in DP_METHODS for m, _ in grid):
         raise SystemExit('rev eval: dp_concat needs --dp-checkpoint (train one with `rev train --method dp_concat`)')
     if not args.ros and (getattr(args, 'sim_param', None) or getattr(args, 'policy_param', None)):
         raise SystemExit('rev eval: --sim-param and --policy-param need --ros (they are node parameters)')
@@ -89,11 +89,11 @@ def evaluate(args) -> int:
         else:
             journal = open_journal(args, checkpoint, dp_checkpoint)
             try:
-                outcomes = evaluation.run_in_process(args.task, checkpoint, seeds, grid, workers=workers,
-                                                     dp_checkpoint=dp_checkpoint,
-                                                     guidance_scale=getattr(args, 'guidance_scale', 0.5),
-                                                     repeats=getattr(args, 'repeats', 1),
-                                                     ddim_steps=getattr(args, 'ddim_steps', None), journal=journal)
+                outcomes = run_in_process(args.task, checkpoint, seeds, grid, workers=workers,
+                                          dp_checkpoint=dp_checkpoint,
+                                          guidance_scale=getattr(args, 'guidance_scale', 0.5),
+                                          repeats=getattr(args, 'repeats', 1),
+                                          ddim_steps=getattr(args, 'ddim_steps', None), journal=journal)
             except KeyboardInterrupt:
                 journal.close()
                 print(f'\nrev eval: interrupted; {len(journal.done)} finished episodes are kept in {journal.path} '
@@ -106,23 +106,25 @@ def evaluate(args) -> int:
         print(f'rev eval: {err}', file=sys.stderr)
         return 2
     report_errors(outcomes)
-    rows = evaluation.summarise(outcomes, args.sms_lambda)
-    table = evaluation.markdown_table(rows)
+    rows = summarise(outcomes, args.sms_lambda, EPSILON_M, FAILURES)
+    table = markdown_table(rows)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    meta = {'task': args.task, 'checkpoint': str(checkpoint), 'seeds': seeds, 'path': 'ros' if args.ros else 'in-process',
-            'sms_lambda_m': args.sms_lambda, 'epsilon_m': evaluation.EPSILON_M,
+    meta = {'task': args.task, 'checkpoint': str(checkpoint), 'seeds': seeds,
+            'path': 'ros' if args.ros else 'in-process',
+            'sms_lambda_m': args.sms_lambda, 'epsilon_m': EPSILON_M,
             'wall_s': round(time.perf_counter() - start, 1), 'workers': workers,
             'repeats': getattr(args, 'repeats', 1),
             'dp_checkpoint': None if dp_checkpoint is None else str(dp_checkpoint),
-            'guided_on': 'dp_concat checkpoint' if dp_checkpoint is not None else 'ReV checkpoint (GDH, point withheld)',
+            'guided_on': ('dp_concat checkpoint' if dp_checkpoint is not None
+                          else 'ReV checkpoint (GDH, point withheld)'),
             'guidance_scale': getattr(args, 'guidance_scale', 0.5), 'paths_file': PATHS_FILE,
             'ddim_steps': getattr(args, 'ddim_steps', None),
             'errors': sum(o.failure == 'error' for o in outcomes),
             'command': 'rev ' + shlex.join(sys.argv[1:])}
     (out / 'results.json').write_text(json.dumps({'meta': meta, 'rows': rows,
-                                                  'episodes': evaluation.outcome_records(outcomes)}, indent=2))
-    evaluation.save_paths(out / PATHS_FILE, outcomes)
+                                                  'episodes': outcome_records(outcomes)}, indent=2))
+    save_paths(out / PATHS_FILE, outcomes)
     if journal is not None:
         journal.close(remove=True)  # everything is in results.json now
     header = (f'Checkpoint `{checkpoint}`, task `{args.task}`, seeds {seeds[0]}..{seeds[-1]} '

@@ -1,4 +1,4 @@
-"""`rev eval --ros`: the same episodes as the in-process harness, run through the real nodes
+"""`rev eval --ros`: the same episodes as the in-process path, run through the real nodes
 (sim_bridge_node, ik_node, policy_node as separate processes over DDS)."""
 import argparse
 import tempfile
@@ -6,7 +6,8 @@ import tempfile
 import numpy as np
 from tqdm import tqdm
 
-from rev_ros.evaluation.harness import EPSILON_M, METHODS, EpisodeOutcome
+from rev_ros.evaluation.grid import METHODS
+from rev_ros.evaluation.outcomes import EPSILON_M, EpisodeOutcome
 
 
 def _policy_args(checkpoint, method: str) -> list:
@@ -44,7 +45,7 @@ def run_ros_episode(task_name: str, seed: int, checkpoint, method: str, point, t
 
     `extra_args` ({node: ros args}, see node_overrides) come after the episode's own parameters."""
     import rclpy
-    from rev_msgs_py.executors import make_executor
+    from rev_runtime.executors import make_executor
 
     from rev_ros.demo.episode import NODES, run_episode
     from rev_ros.demo.observer import DemoObserver

@@ -8,7 +8,7 @@ and at `status_rate_hz`. All the logic lives in rev_ros.arm.servo.ArmServo; this
 import sys
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -21,16 +21,16 @@ from std_msgs.msg import Empty, Float64
 from rev_msgs_py import qos, topics
 from rev_msgs_py.errors import MessageError
 from rev_msgs_py.joint_state import build_joint_state, joint_positions
-from rev_msgs_py.polled import PolledSubscription
 from rev_msgs_py.status import make_status
 from rev_ros.arm import robot
 from rev_ros.arm.gripper import GripperRamp
 from rev_ros.arm.motion import MOTION_LIMITS_FILE
 from rev_msgs_py.params import declare_from_dataclass, watch_parameters
-from rev_ros.nodes.params import run_node
+from rev_ros.nodes.runner import run_node
 from rev_ros.rollout.periodic import check_priority, refused_scheduling, set_fifo_scheduling
 from rev_ros.arm.servo import (REJECTED, STATUS_HOLDING, STATUS_OK, STATUS_STALE_STOPPING, ArmServo,
                            ServoConfig, clamp_gripper)
+from rev_runtime.polled import PolledSubscription
 
 NODE_NAME = 'ik_node'
 COMMAND_NAMES = list(robot.ARM_JOINTS) + [robot.GRIPPER_JOINT]
@@ -40,56 +40,48 @@ WARN_THROTTLE_S = 1.0
 LIVE = ('target_timeout_s', 'workspace_min', 'workspace_max', 'reach_radius_m', 'resync_threshold_rad',
         'tracking_warn_m')
 RANGES = {'rate_hz': (10.0, 1000.0), 'status_rate_hz': (0.1, 100.0), 'target_timeout_s': (0.01, 10.0),
-          'reach_radius_m': (0.05, 2.0), 'resync_threshold_rad': (0.001, 3.2), 'spin_margin_s': (0.0, 0.01), 'command_priority': (0, 99),
-          'tracking_warn_m': (0.001, 1.0), 'target_liveliness_s': (0.0, 10.0)}
+          'reach_radius_m': (0.05, 2.0), 'resync_threshold_rad': (0.001, 3.2), 'spin_margin_s': (0.0, 0.01),
+          'command_priority': (0, 99), 'tracking_warn_m': (0.001, 1.0), 'target_liveliness_s': (0.0, 10.0)}
 
 
 @dataclass
 class IkNodeConfig:
-    """ik_node parameters (mirrored by config/nodes/ik_node.yaml).
+    """ik_node parameters (config/nodes/ik_node.yaml is generated from them by `rev config dump`).
 
     Args:
-        target_topic: tcp pose targets (geometry_msgs/PoseStamped).
-        gripper_topic: gripper opening commands (std_msgs/Float64, m).
-        joint_states_topic: measured joints (sensor_msgs/JointState).
-        command_topic: joint commands for the driver (sensor_msgs/JointState, 7 positions).
-        status_topic: servo status (diagnostic_msgs/DiagnosticStatus).
-        rate_hz: command rate (timer), Hz.
-        status_rate_hz: most status messages per second while the status does not change.
-        base_frame: the frame targets must be given in.
-        target_timeout_s: no target for this long -> brake and hold.
-        limits_file: motion limits YAML (bare names are looked up under config/).
-        workspace_min: lower corner of the accepted target box in base_link, m.
-        workspace_max: upper corner, m.
-        reach_radius_m: targets farther from the shoulder are reported unreachable.
-        resync_threshold_rad: while holding, a measured joint farther than this from the command
-            (e.g. after a simulator reset, once the plausibility gate confirmed it) makes the
-            command ramp to the measured joints within the motion limits; so does an arm that
-            stands still this far from the command for 1 s (its driver is not taking it).
-        precise_timing: run the command cycle on its own thread against absolute deadlines
-            (sleep, then a short spin for the last `spin_margin_s`) instead of an rclpy timer,
-            whose period jitter in Python is several ms.
-        spin_margin_s: busy-wait margin before each deadline, s. 0 (the default) only sleeps:
-            under SCHED_FIFO the wake-up is late by about 0.04 ms (0.13 ms p99) here, and the
-            p99 deviation of the stamps was 0.35 ms against 0.21 ms with 0.5 ms of spinning, which
-            took about 9% of a core at FIFO priority (and this node's interpreter lock) from
-            everything else on a 2-core machine (`rev bench ik --ros`, 2026-12-22).
-        command_priority: SCHED_FIFO priority (1-99) of the command loop's thread (with
-            precise_timing), 50 as ros2_control's controller manager runs its update loop; 0 =
-            the normal scheduler. On a loaded machine a normal thread falls behind (122-174
-            commands a second reached a recorder instead of 200, at a load of 4-6 on 2 cores;
-            172-190 under SCHED_FIFO 50), and every trajectory, braking included, stretches in
-            time by as much (up to 1.35x while braking after a kill -9 of policy_node). Refused (no root, no `rtprio` limit): a warning, and the loop
-            runs under the normal scheduler. Read at start-up.
-        tracking_warn_m: the status warns while the measured tcp is farther than this from the
-            last accepted target (the arm cannot follow the commanded path), m.
-        liveliness_topic: std_msgs/Empty topic whose publishers' DDS liveliness is watched: a
-            target streamer (policy_node) publishes nothing on it but offers a liveliness lease.
-        target_liveliness_s: the lease the watch requests (AUTOMATIC liveliness): when every
-            publisher of liveliness_topic is gone (kill -9, a crash) for this long, the servo
-            brakes at once instead of after target_timeout_s. Target publishers that do not
-            take part (`ros2 topic pub`, other tools) are unaffected: the stale timeout alone
-            stops them. 0 turns the watch off.
+        target_topic: tcp pose target input (geometry_msgs/PoseStamped in base_frame).
+        gripper_topic: gripper opening command input (std_msgs/Float64, m, clamped to 0 to 0.08).
+        joint_states_topic: measured joints input (sensor_msgs/JointState, joint1..joint6 + gripper).
+        command_topic: joint command output for the driver (sensor_msgs/JointState, joint1..joint6 rad
+            + gripper m).
+        status_topic: servo status output (diagnostic_msgs/DiagnosticStatus, latched).
+        rate_hz: joint command rate, Hz (10 to 1000).
+        status_rate_hz: most status messages per second while the status does not change, Hz (0.1 to 100).
+        base_frame: the only frame targets are accepted in.
+        target_timeout_s: no target for this long brakes the arm within the limits and holds it,
+            s (0.01 to 10).
+        limits_file: motion limits YAML (velocity, acceleration, jerk); a bare name is looked up
+            under config/.
+        workspace_min: lower corner x y z of the accepted target box, m in base_frame.
+        workspace_max: upper corner x y z of that box, m, above workspace_min on every axis.
+        reach_radius_m: targets farther than this from the shoulder are reported unreachable,
+            m (0.05 to 2).
+        resync_threshold_rad: a measured joint this far from a holding command (or an arm standing
+            still this far from a moving one for 1 s) makes the command ramp to the measured joints,
+            rad (0.001 to 3.2).
+        precise_timing: run the command cycle on its own thread against absolute deadlines instead of
+            an rclpy timer, whose period jitter in Python is several ms.
+        spin_margin_s: busy-wait before each deadline, s (0 to 0.01); 0 only sleeps, which costs no CPU.
+        command_priority: SCHED_FIFO priority of the command thread with precise_timing, 0 to 99 (0 = the
+            normal scheduler), as ros2_control's controller manager runs its loop. Refused without root
+            or an rtprio limit: a warning. Read at start-up.
+        tracking_warn_m: the status warns while the measured tcp is farther than this from the last
+            accepted target, m (0.001 to 1).
+        liveliness_topic: std_msgs/Empty topic whose publishers' DDS liveliness is watched; a target
+            streamer (policy_node) publishes nothing on it but offers a liveliness lease.
+        target_liveliness_s: the lease the watch requests, s (0 to 10): when every publisher of
+            liveliness_topic is gone this long the servo brakes at once, not after target_timeout_s.
+            0 = no watch.
     """
 
     target_topic: str = topics.TARGET_POSE
@@ -122,13 +114,15 @@ class IkNodeConfig:
                            resync_threshold_rad=self.resync_threshold_rad)
 
 
+READ_ONLY = tuple(f.name for f in fields(IkNodeConfig) if f.name not in LIVE)
+
+
 class IkNode(Node):
     """ROS adapter around ArmServo (see module docstring)."""
 
     def __init__(self):
         super().__init__(NODE_NAME)
-        read_only = tuple(f for f in IkNodeConfig.__dataclass_fields__ if f not in LIVE)
-        self.cfg = declare_from_dataclass(self, IkNodeConfig(), read_only=read_only, ranges=RANGES)
+        self.cfg = declare_from_dataclass(self, IkNodeConfig(), read_only=READ_ONLY, ranges=RANGES)
         self.servo = ArmServo(self.cfg.servo_config())
         watch_parameters(self, lambda: self.cfg, self._apply_config, _check_config)
         self.gripper = GripperRamp(1.0 / self.cfg.rate_hz)  # starts at the first measured opening
@@ -148,9 +142,10 @@ class IkNode(Node):
         self.status_pub = self.create_publisher(DiagnosticStatus, self.cfg.status_topic, qos.LATCHED)
         self.create_subscription(PoseStamped, self.cfg.target_topic, self.on_target, qos.COMMANDS)
         self.create_subscription(Float64, self.cfg.gripper_topic, self.on_gripper, qos.COMMANDS)
-        # taken at the start of every command cycle, not by the executor (rev_msgs_py.polled)
-        self.joint_states = PolledSubscription(self, JointState, self.cfg.joint_states_topic, qos.STATE, on_error=lambda err: (
-            self._warn(f'could not take a joint state: {type(err).__name__}: {err}', key='take')))
+        # taken at the start of every command cycle, not by the executor (rev_runtime.polled)
+        self.joint_states = PolledSubscription(
+            self, JointState, self.cfg.joint_states_topic, qos.STATE,
+            on_error=lambda err: self._warn(f'could not take a joint state: {type(err).__name__}: {err}', key='take'))
         self.lock = threading.Lock()
         self._watch_target_liveliness()
         if self.cfg.precise_timing:

@@ -16,7 +16,7 @@ names the click topic after the base image topic, so a compressed view clicks on
 To steer by clicking: `ros2 run rqt_image_view rqt_image_view /camera/color/image_raw` (tick
 the "mouse click" box) next to `ros2 run rev_ros image_click_to_point`.
 """
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from geometry_msgs.msg import Point, PointStamped
@@ -29,24 +29,28 @@ from rev_msgs_py.errors import MessageError
 from rev_msgs_py.geometry import make_point_stamped, transform_matrix
 from rev_msgs_py.image import depth_to_metres, image_to_numpy
 from rev_msgs_py.params import declare_from_dataclass
-from rev_ros.nodes.params import run_node
+from rev_ros.nodes.runner import run_node
 
 NAME = 'image_click_to_point'
 
 
 @dataclass
 class ImageClickConfig:
-    """Args:
-        image_topic: the image the user clicks on (clicks arrive on `<image_topic>_mouse_left`).
-        click_topic: where the clicks arrive; '' = image_topic + '_mouse_left'.
-        depth_topic: depth image registered to that image (32FC1 m or 16UC1 mm).
-        camera_info_topic: intrinsics of that image.
-        output_topic: where the referring points go.
+    """ROS parameters of image_click_to_point, all read at start-up.
+
+    Args:
+        image_topic: the image the user clicks on; rqt_image_view sends its clicks on
+            `<image_topic>_mouse_left`.
+        click_topic: click input (geometry_msgs/Point, x = column, y = row, px); '' = image_topic +
+            '_mouse_left'.
+        depth_topic: depth image registered to the clicked image (sensor_msgs/Image, 32FC1 m or 16UC1 mm).
+        camera_info_topic: intrinsics of the clicked image (sensor_msgs/CameraInfo).
+        output_topic: referring point output (geometry_msgs/PointStamped in base_frame).
         base_frame: frame of the published points.
-        camera_pose: base_T_camera (optical frame) as x y z qx qy qz qw; [] = the sim camera
-            of config/sim.yaml.
-        window_px: half size of the depth window around the click (1 = 3x3 px).
-        max_depth_m: depths beyond this (or <= 0, NaN) are not valid.
+        camera_pose: base_T_camera of the optical frame as x y z (m) qx qy qz qw; [] = the simulated
+            camera of config/sim.yaml.
+        window_px: half size of the depth window around the click, px (>= 0; 1 = a 3x3 px window).
+        max_depth_m: depths beyond this (or <= 0, NaN) are not valid readings, m.
     """
 
     image_topic: str = topics.COLOR_IMAGE
@@ -58,6 +62,9 @@ class ImageClickConfig:
     camera_pose: list = field(default_factory=list)
     window_px: int = 1
     max_depth_m: float = 5.0
+
+
+READ_ONLY = tuple(f.name for f in fields(ImageClickConfig))  # read once at start-up: a change needs a restart
 
 
 def sim_camera_pose() -> np.ndarray:
@@ -93,7 +100,7 @@ class ImageClickToPoint(Node):
 
     def __init__(self):
         super().__init__(NAME)
-        self.cfg = declare_from_dataclass(self, ImageClickConfig(), read_only=[f for f in vars(ImageClickConfig())])
+        self.cfg = declare_from_dataclass(self, ImageClickConfig(), read_only=READ_ONLY)
         pose = np.asarray(self.cfg.camera_pose, dtype=float)
         if pose.size not in (0, 7):
             raise ValueError(f'camera_pose needs 7 values (x y z qx qy qz qw), got {pose.size}')

@@ -1,5 +1,6 @@
-"""policy_node's parameters (PolicyNodeConfig, mirrored by config/nodes/policy_node.yaml) and
-the checks on referring points that depend on them (workspace box, reach, known frames)."""
+"""policy_node's parameters (PolicyNodeConfig; config/nodes/policy_node.yaml is generated from it
+by `rev config dump`) and the checks on referring points that depend on them (workspace box, reach,
+known frames)."""
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,108 +17,97 @@ class PolicyNodeConfig:
     """ROS parameters of policy_node.
 
     Args:
-        checkpoint: checkpoint directory (safetensors + config.json); default: the bundled one.
-        device: torch device for inference.
-        ddim_steps: denoising steps at inference (0 = the checkpoint's default).
-        tpp_every: re-run temporal-position prediction every n anchor steps (0 = once per point).
-        gripper_guard: [before, after] anchors around a planned gripper change where no referring
-            anchor is placed (rev_core.policy.RevPolicy.gripper_guard); [] = the checkpoint's
-            own (slot_transformer.gripper_guard), [0, 0] = the paper's TPP.
-        interpolator: 'ldh' (the local diffusion head) or a baseline: linear, cubic, min_snap.
-        method: 'rev' or a baseline of rev_core.methods.load_method (none, guided, dp_concat; the
-            checkpoint must be of the matching kind); read at start-up.
-        planner: 'process' (the policy plans in a child process, so planning never holds up
-            this node's callbacks and its 30 Hz target stream; rev_ros.rollout.planner_process)
-            or 'thread' (on a worker thread of this process; they share Python's interpreter
-            lock); read at start-up.
-        stream: 'process' (the targets are published by a small child process, node
-            `<name>_stream`, that shares no interpreter lock with this node:
-            rev_ros.nodes.stream_process) or 'thread' (by a thread of this process); read at
-            start-up.
-        control_rate_hz: rate of the streamed fine targets (the paper streams at 30 Hz).
-        stream_priority: SCHED_FIFO priority (1-99) of the thread that publishes the targets
-            (in the stream process, or in this one with `stream:=thread`), so that it wakes on
-            time on a loaded machine (rev_ros.rollout.periodic), as ik_node's command loop
-            does; refused without the permission (root or an rtprio limit), then a warning
-            and the normal scheduler; 0 = the normal scheduler. Read at start-up.
-        planner_priority: SCHED_FIFO priority (1-99) of the planning thread of the planner
-            process (`planner:=process` only), set once the policy is loaded, so that a
-            re-plan for a new point is not queued behind the simulator and the other nodes on
-            a loaded machine; below stream_priority and ik_node's command_priority, so it
-            never delays a target or a joint command. Off by default: on the 2-core machine
-            20 made reactions faster (publish -> anchors p95 62-68 ms against 77-133 ms,
-            2026-12-22), but a subscriber on the normal scheduler then received the targets
-            with gaps up to 58.7 ms (41-45 ms without). Refused: a warning and the normal scheduler;
-            0 = the normal scheduler. Read at start-up.
-        planner_priority_scope: 'reaction' (planner_priority only for a plan with new points,
-            from its request until its anchors are out; every other plan, and that plan's local
-            head, on the normal scheduler) or 'all' (for every plan). Read at start-up.
-        planner_nice: CFS nice (-20..0) of the planner process's planning thread in the same
-            scope as planner_priority (with 'reaction': for a plan with new points until its
-            anchors are out), and of the planner process's task group where the kernel groups
-            tasks by session (autogroup: there a thread's nice counts only inside its group,
-            which is why renicing the thread alone changed nothing). A larger CPU share while
-            it holds, taking the CPU from no one outright. Refused (no root or RLIMIT_NICE): a
-            warning and nice 0; 0 = left alone. Read at start-up.
-        lookahead: plan the next segment when this many targets remain queued (may exceed one
-            segment: a deeper queue rides out slow planning steps on a loaded machine).
-        adaptive_lookahead: plan earlier when planning is slow: the next segment is planned
-            when the queue holds no more than the targets streamed during 1.5x the slowest of
-            the last 10 planning steps (step_budget_ms before the first), plus two (never
-            fewer than `lookahead`); a new point's
-            re-plan starts from a target that far ahead, timed by the slowest recent re-plans.
-        camera_timeout_s: no image for this long holds the arm until images return.
-        step_budget_ms: expected planning time; a step slower than this is warned about only
-            when the target stream ran dry while waiting for it.
-        auto_start: start an episode as soon as camera and joint states arrive (false: wait
-            in 'ready' for rev/reset or a referring point).
-        joint_state_timeout_s: joint states older than this (or rev/ik_status gone) hold the arm.
-        arm_jump_m: a measured tcp jump larger than this (reset, restart) restarts the episode.
-        camera_width: accept only images this wide, px; 0 = any size (the policy centre-crops
-            and resizes every frame to its model input, as in training: rev_core.frame_fit).
-        camera_height: accept only images this high, px; 0 = any size.
+        checkpoint: checkpoint directory (safetensors weights + config.json); '' = the bundled
+            share/rev_ros/checkpoints/pick_place. Read at start-up.
+        device: torch device of the planner, e.g. 'cpu' or 'cuda:0'. Read at start-up.
+        ddim_steps: denoising steps per plan, 0 to 1000; 0 = the checkpoint's own.
+        tpp_every: re-run the temporal-position prediction every n anchor steps, 0 to 1000; 0 = once
+            per referring point.
+        gripper_guard: [before, after] anchors (each 0 to 100) around a planned gripper change where no
+            referring anchor is placed; [] = the checkpoint's own, [0, 0] = the paper's TPP.
+        interpolator: how the anchors become fine targets: 'ldh' (the local diffusion head), or a
+            baseline 'linear', 'cubic', 'min_snap'.
+        method: 'rev', or a baseline of rev_core.methods: 'none', 'guided', or 'dp_concat' with a checkpoint
+            of that kind (e.g. checkpoints/pick_place_dp_concat). Read at start-up.
+        planner: where the policy plans: 'process' (a child process, sharing no interpreter lock with
+            the target stream) or 'thread' (a worker thread of this process). Read at start-up.
+        stream: who publishes the targets: 'process' (a child process, node `<name>_stream`) or
+            'thread' (a thread of this process). Read at start-up.
+        control_rate_hz: rate of the streamed fine targets, Hz (1 to 1000; the paper streams at 30).
+        stream_priority: SCHED_FIFO priority of the thread that publishes the targets, 0 to 99 (0 = the
+            normal scheduler); refused without root or an rtprio limit (a warning, then the normal
+            scheduler). Read at start-up.
+        planner_priority: SCHED_FIFO priority of the planning thread with `planner:=process`, 0 to 99
+            (0 = the normal scheduler) and below stream_priority: faster reactions, later targets at
+            subscribers on the normal scheduler. Refused: a warning. Read at start-up.
+        planner_priority_scope: when planner_priority and planner_nice hold: 'reaction' (for a plan
+            with new points, until its anchors are out) or 'all' (for every plan). Read at start-up.
+        planner_nice: CFS nice (-20 to 0) of the planning thread and of its process's task group, in
+            planner_priority_scope; 0 = left alone. Refused without root or an RLIMIT_NICE: a warning.
+            Read at start-up.
+        lookahead: targets still queued when the next segment is planned, 0 to 100 (3 = 100 ms at
+            30 Hz); more rides out slower planning steps but plans from an older image.
+        adaptive_lookahead: plan earlier when planning is slow: once the queue holds no more than the
+            targets of 1.5x the slowest of the last 10 planning steps, plus two (never below lookahead).
+        camera_timeout_s: no image for this long holds the arm until images return, s (0.01 to 60).
+        step_budget_ms: expected planning time, ms (1 to 10000): the lookahead before the first step;
+            a slower step is warned about only when the target stream ran dry waiting for it.
+        auto_start: start an episode as soon as camera and joint states arrive; false waits in
+            'ready' for rev/reset or a referring point.
+        joint_state_timeout_s: joint states older than this hold the arm, s (0.01 to 60).
+        arm_jump_m: a measured tcp jump larger than this (a reset, a restart) restarts the episode
+            from the measured pose and streams once ik_node has ramped its command there; a
+            smaller teleport restarts it with no hold, m (0.001 to 10).
+        camera_width: accept only images this wide, px (0 to 100000); 0 = any size, each frame
+            centre-cropped and resized to the model input (rev_core.frame_fit).
+        camera_height: accept only images this high, px (0 to 100000); 0 = any size.
         image_transport: 'raw' (sensor_msgs/Image on image_topic) or 'compressed'
-            (sensor_msgs/CompressedImage, jpeg or png, on `<image_topic>/compressed`); read at start-up.
-        retarget_m: a point list moved by at most this per point keeps its slots (a moving
-            point); a larger move is a new list.
-        max_path_points: a referring_path with more poses is rejected, unread when its size
-            already says so (deserialising a 5,000-pose path took ~0.2 s here).
-        min_replan_interval_s: at most one re-plan for new points in this many s (bursts are
-            coalesced, the latest wins).
-        time_scale_referring: slow the segments at a referring anchor down to the limits so
-            the arm, not only the plan, passes the point.
-        referring_max_speed_mps: tcp speed limit on those segments, m/s.
-        referring_dwell: targets holding a referring anchor once it is reached.
-        referring_max_stretch: a time-scaled segment lasts at most this many times its plan.
-        reach_tolerance_m: the last target of a referring anchor's dwell is streamed again
-            while the measured tcp is farther than this from it (rev_ros.rollout.reach_hold):
-            the stream waits for the arm at the point, m.
-        reach_max_hold_s: that wait lasts at most this long (0: never wait), s.
-        lead_moving_points: aim a moving point (one re-targeted by small moves) at where it will
-            be when the arm reaches its anchor, from its velocity over the last 0.5 s
-            (rev_ros.rollout.policy_controller).
-        point_lead_s: lead beyond the planned time to the anchor (the servo's lag), s.
-        follow_moving_points: the targets around a moving point's anchor are shifted, as they
-            are streamed, to where the point is then (rev_ros.rollout.point_follow): the arm
-            passes a point that moved otherwise than its lead said (one at slot 1, planned before
-            its motion was seen).
-        follow_max_offset_m: cap of that shift, m.
-        target_liveliness_s: DDS liveliness lease (AUTOMATIC) offered by a publisher on
-            liveliness_topic that never publishes, s: ik_node watches it (its
-            target_liveliness_s, 0.15 s) and brakes as soon as this node is gone (kill -9, a
-            crash) instead of after its stale-target timeout; the middleware asserts it on its
-            own thread, so a busy executor does not lose it. 0 = no such publisher.
-        liveliness_topic: that topic (std_msgs/Empty).
-        base_frame: frame of every Cartesian quantity.
-        frame_aliases: frames declared equal to base_frame (e.g. [map, world] for RViz).
-        extra_frames: frames accepted for referring points besides base_frame.
-        extra_frame_poses: for each extra frame, base_T_frame as x y z qx qy qz qw (flat list).
-        workspace_min: lower corner (m) of the box referring points must lie in (base_frame).
-        workspace_max: upper corner (m) of that box.
-        max_reach_m: referring points farther than this from the shoulder are rejected.
-        image_topic, joint_states_topic, referring_point_topic, referring_path_topic: input topics.
-        ik_status_topic: rev/ik_status of ik_node (its publisher vanishing holds the arm).
-        target_pose_topic, gripper_topic, anchors_topic, markers_topic, status_topic: output topics.
+            (sensor_msgs/CompressedImage, jpeg or png, on `<image_topic>/compressed`). Read at start-up.
+        retarget_m: a point list whose points each moved by at most this keeps its slots (a moving
+            point), m (0 to 1); a larger move makes a new list.
+        max_path_points: most poses of a referring_path, 1 to 1000; a longer path is rejected, unread
+            when its serialised size already says so.
+        min_replan_interval_s: at most one re-plan for new points per this interval, s (0 to 10);
+            bursts are coalesced, the latest list wins.
+        time_scale_referring: slow the segments at a referring anchor down to referring_max_speed_mps
+            and the joint limits, so that the arm, not only the plan, passes the point.
+        referring_max_speed_mps: tcp speed limit on the segments at a referring anchor, m/s (0.01 to 2).
+        referring_dwell: targets holding a referring anchor once it is reached, 0 to 100.
+        referring_max_stretch: longest a time-scaled segment may last, in multiples of its planned
+            duration (1 to 1000).
+        reach_tolerance_m: the last target of a referring anchor's dwell is streamed again while the
+            measured tcp is farther than this from it, m (0.0005 to 0.5).
+        reach_max_hold_s: longest wait for the arm at a referring anchor, s (0 to 10); 0 = no wait.
+        lead_moving_points: aim a moving point (one re-targeted by small moves) at where its velocity
+            over the last 0.5 s says it will be when the arm reaches its anchor.
+        point_lead_s: lead beyond the planned time to the anchor (the servo's lag), s (0 to 5).
+        follow_moving_points: shift the targets around a moving point's anchor, as they are streamed,
+            to where the point is then (rev_ros.rollout.point_follow).
+        follow_max_offset_m: cap of that shift, m (0 to 1).
+        target_liveliness_s: DDS liveliness lease offered on liveliness_topic by a publisher that never
+            publishes, s (0 to 10); ik_node brakes as soon as it lapses. 0 = no such publisher.
+        liveliness_topic: the liveliness topic (std_msgs/Empty, never published).
+        base_frame: frame of every Cartesian quantity (targets, anchors, workspace box).
+        frame_aliases: frames declared equal to base_frame, e.g. [map, world] for RViz's fixed frame.
+        extra_frames: frames accepted for referring points besides base_frame and its aliases.
+        extra_frame_poses: base_T_frame of each extra frame as x y z (m) qx qy qz qw, 7 values per
+            frame in one flat list.
+        workspace_min: lower corner x y z of the box referring points must lie in, m in base_frame.
+        workspace_max: upper corner x y z of that box, m, above workspace_min on every axis.
+        max_reach_m: referring points farther than this from the shoulder are rejected, m (0.05 to 2).
+        image_topic: colour image input (sensor_msgs/Image, or CompressedImage on
+            `<image_topic>/compressed`).
+        joint_states_topic: measured joints input (sensor_msgs/JointState, joint1..joint6 + gripper).
+        referring_point_topic: one referring point (geometry_msgs/PointStamped); replaces the list.
+        referring_path_topic: several referring points in order (nav_msgs/Path); replaces the list.
+        ik_status_topic: ik_node's status (diagnostic_msgs/DiagnosticStatus); its publisher vanishing
+            holds the arm.
+        target_pose_topic: tcp target output (geometry_msgs/PoseStamped in base_frame).
+        gripper_topic: gripper opening output (std_msgs/Float64, m, 0 closed to 0.08 open).
+        anchors_topic: the current anchor plan (nav_msgs/Path, latched).
+        markers_topic: RViz markers of the points, anchors and executed path
+            (visualization_msgs/MarkerArray).
+        status_topic: the node's status (diagnostic_msgs/DiagnosticStatus).
     """
 
     checkpoint: str = ''
@@ -169,7 +159,7 @@ class PolicyNodeConfig:
     image_topic: str = topics.COLOR_IMAGE
     joint_states_topic: str = topics.JOINT_STATES
     referring_point_topic: str = topics.REFERRING_POINT
-    referring_path_topic: str = 'referring_path'
+    referring_path_topic: str = topics.REFERRING_PATH
     ik_status_topic: str = topics.IK_STATUS
     target_pose_topic: str = topics.TARGET_POSE
     gripper_topic: str = topics.GRIPPER_CMD
@@ -182,17 +172,20 @@ SHOULDER = np.array([0.0, 0.0, 0.123])  # joint2 axis height above base_link (m)
 
 # Parameters that can change while the node runs (`ros2 param set`); every other one is
 # read-only (topics, rates, checkpoint, device: a change needs a restart).
-LIVE = ('ddim_steps', 'tpp_every', 'adaptive_lookahead', 'gripper_guard', 'interpolator', 'camera_timeout_s', 'step_budget_ms',
-        'joint_state_timeout_s', 'arm_jump_m', 'retarget_m', 'max_path_points', 'min_replan_interval_s',
-        'time_scale_referring', 'referring_max_speed_mps', 'referring_dwell', 'referring_max_stretch', 'reach_tolerance_m', 'reach_max_hold_s', 'lead_moving_points',
-        'point_lead_s', 'follow_moving_points', 'follow_max_offset_m', 'frame_aliases',
-        'extra_frames', 'extra_frame_poses', 'workspace_min', 'workspace_max', 'max_reach_m')
-RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1.0, 1000.0), 'stream_priority': (0, 99), 'planner_priority': (0, 99), 'planner_nice': (-20, 0),
-          'lookahead': (0, 100), 'camera_timeout_s': (0.01, 60.0), 'step_budget_ms': (1.0, 10000.0),
-          'joint_state_timeout_s': (0.01, 60.0), 'arm_jump_m': (0.001, 10.0), 'retarget_m': (0.0, 1.0),
-          'min_replan_interval_s': (0.0, 10.0), 'referring_max_speed_mps': (0.01, 2.0),
-          'referring_dwell': (0, 100), 'referring_max_stretch': (1.0, 1000.0), 'reach_tolerance_m': (0.0005, 0.5), 'reach_max_hold_s': (0.0, 10.0), 'point_lead_s': (0.0, 5.0), 'follow_max_offset_m': (0.0, 1.0), 'target_liveliness_s': (0.0, 10.0), 'max_reach_m': (0.05, 2.0), 'camera_width': (0, 100000),
-          'camera_height': (0, 100000), 'max_path_points': (1, 1000)}
+LIVE = ('ddim_steps', 'tpp_every', 'adaptive_lookahead', 'gripper_guard', 'interpolator', 'camera_timeout_s',
+        'step_budget_ms', 'joint_state_timeout_s', 'arm_jump_m', 'retarget_m', 'max_path_points',
+        'min_replan_interval_s', 'time_scale_referring', 'referring_max_speed_mps', 'referring_dwell',
+        'referring_max_stretch', 'reach_tolerance_m', 'reach_max_hold_s', 'lead_moving_points', 'point_lead_s',
+        'follow_moving_points', 'follow_max_offset_m', 'frame_aliases', 'extra_frames', 'extra_frame_poses',
+        'workspace_min', 'workspace_max', 'max_reach_m')
+RANGES = {'ddim_steps': (0, 1000), 'tpp_every': (0, 1000), 'control_rate_hz': (1.0, 1000.0),
+          'stream_priority': (0, 99), 'planner_priority': (0, 99), 'planner_nice': (-20, 0), 'lookahead': (0, 100),
+          'camera_timeout_s': (0.01, 60.0), 'step_budget_ms': (1.0, 10000.0), 'joint_state_timeout_s': (0.01, 60.0),
+          'arm_jump_m': (0.001, 10.0), 'retarget_m': (0.0, 1.0), 'min_replan_interval_s': (0.0, 10.0),
+          'referring_max_speed_mps': (0.01, 2.0), 'referring_dwell': (0, 100), 'referring_max_stretch': (1.0, 1000.0),
+          'reach_tolerance_m': (0.0005, 0.5), 'reach_max_hold_s': (0.0, 10.0), 'point_lead_s': (0.0, 5.0),
+          'follow_max_offset_m': (0.0, 1.0), 'target_liveliness_s': (0.0, 10.0), 'max_reach_m': (0.05, 2.0),
+          'camera_width': (0, 100000), 'camera_height': (0, 100000), 'max_path_points': (1, 1000)}
 INTERPOLATOR_NAMES = ('ldh', 'linear', 'cubic', 'min_snap')
 PLANNER_KINDS = ('process', 'thread')
 PRIORITY_SCOPES = ('all', 'reaction')

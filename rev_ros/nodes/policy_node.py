@@ -52,15 +52,15 @@ from visualization_msgs.msg import MarkerArray
 
 from rev_msgs_py import qos, topics, viz
 from rev_msgs_py.errors import MessageError
-from rev_msgs_py.executors import ThreadWake
+from rev_runtime.executors import ThreadWake
 from rev_msgs_py.geometry import point_stamped_to_referring_point, pose7_to_pose_stamped
 from rev_msgs_py.joint_state import joint_positions
-from rev_msgs_py.polled import PolledSubscription
+from rev_runtime.polled import PolledSubscription
 from rev_msgs_py.status import make_status
 from rev_msgs_py.time import stamp_to_seconds
 from rev_ros.arm import robot
 from rev_msgs_py.params import declare_from_dataclass, watch_parameters
-from rev_ros.nodes.params import run_node
+from rev_ros.nodes.runner import run_node
 from rev_ros.nodes.color_input import ColorInput
 from rev_ros.nodes.policy_config import (RANGES, PolicyNodeConfig, check_config, check_workspace, default_checkpoint,
                                          gripper_guard_of, known_frames, read_only_names, unknown_frame_hint)
@@ -99,6 +99,10 @@ JOINT_STATE_PERIOD_S = 0.02  # /joint_states is read every this many s, its newe
 # point that comes meanwhile is planned (and shown) at once, not after the hold.
 PLANNING_HOLDS = ('holding_arm_jumped', 'holding_arm_resyncing')
 RESUME_MOVED_M = 0.01  # a tcp that moved more than this during such a hold is planned from again
+# A joint that moved farther than this, faster than it can be commanded, teleported even when the
+# tcp moved less than arm_jump_m: sim_bridge_node holds a reset arm until the command is this close
+# to it (its reset_capture_rad), which the old plan's targets never bring it.
+SMALL_JUMP_RAD = 0.05
 
 
 class PolicyNode(Node):
@@ -315,7 +319,7 @@ class PolicyNode(Node):
     def _on_joint_timer(self) -> None:
         """Read the newest /joint_states message every JOINT_STATE_PERIOD_S (the older ones are
         dropped unread). The arm streams at 200 Hz and the policy plans at 30 Hz; a callback
-        per message cost the node about 0.9 ms of CPU each (rev_msgs_py.polled)."""
+        per message cost the node about 0.9 ms of CPU each (rev_runtime.polled)."""
         raw = self.joint_states.take_latest()
         if raw is not None:
             self._on_joint_bytes(raw)
@@ -350,10 +354,14 @@ class PolicyNode(Node):
         tcp = self.kin.fk(q).as_vector()
         if self.tcp_pose is not None and self.episode_active:
             jump = float(np.linalg.norm(tcp[:3] - self.tcp_pose[:3]))
-            if jump > self.cfg.arm_jump_m and self._teleported(np.asarray(q, dtype=float),
-                                                               stamp if jumped_at is None else jumped_at):
+            moved = float(np.max(np.abs(np.asarray(q, dtype=float) - self.q6))) if self.q6 is not None else 0.0
+            teleported = (jump > self.cfg.arm_jump_m or moved > SMALL_JUMP_RAD) and self._teleported(
+                np.asarray(q, dtype=float), stamp if jumped_at is None else jumped_at)
+            if teleported and jump > self.cfg.arm_jump_m:
                 self.restart_reason = f'the arm jumped {jump * 100:.1f} cm (reset or restart)'
                 self.jump_time = time.monotonic()
+            elif teleported:  # a small reset: planned from where the arm is, no hold (targets drive it there)
+                self.restart_reason = self.restart_reason or f'the arm jumped {jump * 100:.1f} cm (a small reset)'
         self.tcp_pose, self.q6, self.last_joint_time = tcp, np.asarray(q, dtype=float), time.monotonic()
         self.last_joint_stamp = stamp
         if self.episode_active and getattr(self, 'player', None) is not None:  # a referring anchor waits for it

@@ -11,7 +11,7 @@ to the last flush (an unclosed MCAP bag needs `read_episode(path, recover=True)`
 """
 import json
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -22,10 +22,9 @@ from std_srvs.srv import SetBool, Trigger
 
 from rev_msgs_py import qos, topics
 from rev_ros.bags import layout
-from rev_ros.bags.bag_writer import BagWriter
-from rev_ros.bags.write import camera_json
+from rev_ros.bags.writer import BagWriter, camera_json
 from rev_msgs_py.params import declare_from_dataclass
-from rev_ros.nodes.params import run_node
+from rev_ros.nodes.runner import run_node
 
 NODE_NAME = 'recorder_node'
 # (subscribed topic, bag topic, message class, QoS profile)
@@ -41,19 +40,19 @@ STREAMS = (
 
 @dataclass
 class RecorderConfig:
-    """ROS parameters of the recorder node.
+    """ROS parameters of the recorder node, all read at start-up.
 
     Args:
         out_dir: folder receiving one bag directory per episode.
-        storage: 'sqlite3' (readable as is after SIGKILL, up to the last flush) or 'mcap'
-            (after SIGKILL, salvaged up to the last flush by read_episode(..., recover=True)).
+        storage: 'sqlite3' (readable as is after SIGKILL, up to the last flush) or 'mcap' (after SIGKILL,
+            salvaged up to the last flush by read_episode(..., recover=True)).
         bag_prefix: bag directory names are `<prefix>_<UTC time>_<index>`.
         auto_start: open an episode as soon as the node starts.
-        task: task name stored in the episode metadata.
-        seed: seed stored in the episode metadata (-1 = none).
-        flush_period_s: how often pending messages are made durable and metadata.yaml refreshed, s.
+        task: task name stored in the episode metadata ('' = none).
+        seed: seed stored in the episode metadata, -1 = none.
+        flush_period_s: how often pending messages are made durable and metadata.yaml refreshed, s (> 0).
         record_depth: also record the depth image topic.
-        camera_pose: camera optical frame in base_link, x y z (m) qx qy qz qw; all zeros = unknown.
+        camera_pose: camera optical frame in base_link as x y z (m) qx qy qz qw; all zeros = unknown.
         camera_frame: optical frame name stored with the extrinsics.
     """
 
@@ -77,6 +76,9 @@ class RecorderConfig:
             raise ValueError(f'camera_pose needs 7 values (x y z qx qy qz qw), got {len(self.camera_pose)}')
 
 
+READ_ONLY = tuple(f.name for f in fields(RecorderConfig))  # read once at start-up: a change needs a restart
+
+
 def camera_matrix(pose7) -> np.ndarray | None:
     """(4, 4) pose from x y z qx qy qz qw, or None when the pose is all zeros (unknown)."""
     from scipy.spatial.transform import Rotation
@@ -94,7 +96,7 @@ class RecorderNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self.config = declare_from_dataclass(self, RecorderConfig())
+        self.config = declare_from_dataclass(self, RecorderConfig(), read_only=READ_ONLY)
         self._writer = None
         self._episode = {}
         self._last_bag = None

@@ -5,7 +5,7 @@
 * Always relays points clicked in RViz (/clicked_point, "Publish Point" tool) to
   /referring_point; the clicked frame is kept, so policy_node must know it (extra_frames).
 """
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
@@ -13,19 +13,21 @@ from rclpy.node import Node
 from rev_msgs_py import qos, topics
 from rev_msgs_py.geometry import make_point_stamped
 from rev_msgs_py.params import declare_from_dataclass
-from rev_ros.nodes.params import run_node
+from rev_ros.nodes.runner import run_node
 
 NAME = 'referring_point_publisher'
 
 
 @dataclass
 class ReferringPointPublisherConfig:
-    """Args:
-        point: [x, y, z] to publish, m; empty = relay clicked points only.
+    """ROS parameters of referring_point_publisher, all read at start-up.
+
+    Args:
+        point: [x, y, z] to publish, m in frame_id; [] = relay clicked points only.
         frame_id: frame of `point`.
-        rate_hz: 0 publishes once (after a subscriber matched); > 0 republishes at this rate.
-        clicked_topic: RViz's Publish Point topic.
-        output_topic: where referring points go.
+        rate_hz: republishing rate of `point`, Hz (>= 0); 0 publishes it once, after a subscriber matched.
+        clicked_topic: RViz's Publish Point input (geometry_msgs/PointStamped).
+        output_topic: referring point output (geometry_msgs/PointStamped).
     """
 
     point: list = field(default_factory=list)
@@ -35,12 +37,15 @@ class ReferringPointPublisherConfig:
     output_topic: str = topics.REFERRING_POINT
 
 
+READ_ONLY = tuple(f.name for f in fields(ReferringPointPublisherConfig))  # read at start-up only
+
+
 class ReferringPointPublisher(Node):
     """Publishes a configured point and relays clicked points."""
 
     def __init__(self):
         super().__init__(NAME)
-        self.cfg = declare_from_dataclass(self, ReferringPointPublisherConfig(point=[]))
+        self.cfg = declare_from_dataclass(self, ReferringPointPublisherConfig(point=[]), read_only=READ_ONLY)
         self.pub = self.create_publisher(PointStamped, self.cfg.output_topic, qos.COMMANDS)
         self.create_subscription(PointStamped, self.cfg.clicked_topic, self._relay, qos.COMMANDS)
         self.sent = False

@@ -7,7 +7,7 @@ of the arm computed by Pinocchio from `joint_states` on /tf, and base_link -> th
 optical frame on /tf_static (`camera_pose`: x y z qx qy qz qw). Without tf2_msgs it says once
 that TF is off and still serves the description.
 """
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 import pinocchio as pin
@@ -22,28 +22,31 @@ from rev_msgs_py.joint_state import joint_positions
 from rev_msgs_py.params import declare_from_dataclass
 from rev_ros.arm import robot
 from rev_ros.arm.kinematics import PiperKinematics
-from rev_ros.nodes.params import run_node
+from rev_ros.nodes.runner import run_node
 
 NAME = 'robot_state'
 
 
 @dataclass
 class RobotStateConfig:
-    """robot_state parameters.
+    """robot_state parameters, all read at start-up.
 
     Args:
-        joint_states_topic: measured joints (sensor_msgs/JointState, joint1..joint6).
-        description_topic: where the URDF is published (latched std_msgs/String).
+        joint_states_topic: measured joints input (sensor_msgs/JointState, joint1..joint6).
+        description_topic: URDF output (std_msgs/String, latched).
         base_frame: parent frame of every transform.
-        camera_frame: the camera's optical frame ('' = no camera transform).
-        camera_pose: base_T_camera as x y z qx qy qz qw (m, unit quaternion).
+        camera_frame: the camera's optical frame on /tf_static; '' = no camera transform.
+        camera_pose: base_T_camera as x y z (m) qx qy qz qw (unit quaternion).
     """
 
     joint_states_topic: str = topics.JOINT_STATES
     description_topic: str = 'robot_description'
-    base_frame: str = robot.BASE_FRAME
+    base_frame: str = topics.BASE_FRAME
     camera_frame: str = topics.CAMERA_OPTICAL_FRAME
     camera_pose: list = field(default_factory=lambda: [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0])
+
+
+READ_ONLY = tuple(f.name for f in fields(RobotStateConfig))  # read once at start-up: a change needs a restart
 
 
 def link_transforms(kin: PiperKinematics, q, base_frame: str, stamp) -> list:
@@ -73,7 +76,7 @@ class RobotState(Node):
 
     def __init__(self):
         super().__init__(NAME)
-        self.cfg = declare_from_dataclass(self, RobotStateConfig(), read_only=tuple(RobotStateConfig.__annotations__))
+        self.cfg = declare_from_dataclass(self, RobotStateConfig(), read_only=READ_ONLY)
         self.kin = PiperKinematics()
         self.create_publisher(String, self.cfg.description_topic, qos.LATCHED).publish(
             String(data=robot.urdf_path().read_text()))

@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rev_msgs_py import topics
+
 
 @dataclass
 class CameraModel:
@@ -24,7 +26,7 @@ class CameraModel:
     height: int
     k: np.ndarray
     base_T_camera: np.ndarray
-    frame_id: str = 'camera_color_optical_frame'
+    frame_id: str = topics.CAMERA_OPTICAL_FRAME
 
 
 @dataclass

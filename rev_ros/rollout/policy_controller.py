@@ -1,8 +1,8 @@
 """PolicyController: the ReV policy as a controller of the in-process rollout and of policy_node.
 
 It is the one adapter between `rev_core.policy.RevPolicy` (anchors and fine segments in the
-policy's action space) and the robot (tcp targets + gripper opening in m), so the evaluation
-harness and the ROS node run exactly the same code.
+policy's action space) and the robot (tcp targets + gripper opening in m), so the
+evaluation and the ROS node run exactly the same code.
 
 Timing (one anchor step i, dt = 1/30 s, N2 fine poses per segment):
 
@@ -29,12 +29,16 @@ keeps the position its anchor was planned at. Where the point then goes differs 
 follow it when they are streamed (`live_target`, rev_ros.rollout.point_follow).
 """
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rev_ros.arm import robot
 from rev_ros.rollout.point_follow import PointTrack, follow_offset, follow_weights, shifted
 from rev_ros.rollout.reach_hold import ReachHold, reach_index
+
+if TYPE_CHECKING:  # for the annotation only: importing rev_core loads torch
+    from rev_core.closed_loop import ClosedLoopPolicy
 
 
 @dataclass
@@ -93,14 +97,14 @@ def depth_frame(obs):
 
 
 class PolicyController:
-    """Drive a RevPolicy chunk by chunk from robot observations.
+    """Drive a closed-loop policy (ReV or a baseline) chunk by chunk from robot observations.
 
     Args:
-        policy: a rev_core.policy.RevPolicy.
-        cfg: gripper mapping.
+        policy: a rev_core.closed_loop.ClosedLoopPolicy.
+        cfg: gripper mapping, time scaling and moving points.
     """
 
-    def __init__(self, policy, cfg: ControllerConfig = ControllerConfig()):
+    def __init__(self, policy: 'ClosedLoopPolicy', cfg: ControllerConfig = ControllerConfig()):
         self.policy = policy
         self.cfg = cfg
         self.last_segment = None

@@ -3,10 +3,9 @@
 By default rclpy's SingleThreadedExecutor. `REV_EXECUTOR=events` picks rclpy's EventsExecutor
 (`rclpy.experimental`, in Jazzy's rclpy since 7.1.4; the SingleThreadedExecutor where it is
 missing): its event queue is C++, so a message costs far less Python than the wait set the
-SingleThreadedExecutor rebuilds on every spin (0.46 ms against 1.19 ms of CPU per 200 Hz
-JointState on the 2-core development machine, `rev bench executor`). It is not the default
-because it serves a flood of messages before the timers: policy_node fuzzed in the full stack
-(test_fault_fuzz.py, 12 s) streamed 87 and 105 targets with it against 279 and 287 without.
+SingleThreadedExecutor rebuilds on every spin (`rev bench executor`, docs/BENCHMARKS.md). It is
+not the default because it serves a flood of messages before the timers: policy_node fuzzed in
+the full stack (test_fault_fuzz.py) streamed far fewer targets with it.
 
 The EventsExecutor does not dispatch guard conditions ("Guard conditions not supported"), so a
 worker thread that must wake the executor uses ThreadWake: a guard condition under the

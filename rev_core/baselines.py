@@ -1,4 +1,4 @@
-"""Closed-loop baselines with RevPolicy's interface (reset / set_referring_point / step -> Segment).
+"""Closed-loop baselines; each is a `rev_core.closed_loop.ClosedLoopPolicy`, as RevPolicy is.
 
 * `DpPolicy` (`dp_concat`): the chunk diffusion head of `rev_core.dp_model`, the point
   concatenated to the observation; every step samples an H-action chunk from the current
@@ -21,6 +21,7 @@ import torch
 
 from rev_core import actions as A
 from rev_core import checkpoint as ck
+from rev_core.closed_loop import ClosedLoopPolicy
 from rev_core.config import RevConfig
 from rev_core.dp_model import CHUNK_RESIDUAL, DELTA_SCALE, METHOD_FILE, DpModel, point_token
 from rev_core.guidance import guidance_step, guided_ddim_sample
@@ -112,8 +113,9 @@ class DpPolicy:
     def set_referring_point(self, p3) -> None:
         self.set_referring_points(None if p3 is None else [p3])
 
-    def set_referring_points(self, points, new: bool | None = None) -> str:  # new: RevPolicy's hint, unused
-        """Points in order; the DP is conditioned on the first one the tcp has not yet passed."""
+    def set_referring_points(self, points, new: bool | None = None) -> str:
+        """Points in order; the DP is conditioned on the first one the tcp has not yet passed
+        (`new` is not needed: there are no slots to keep)."""
         self.release.set(points)
         return 'new'
 
@@ -210,8 +212,8 @@ class GuidedRevPolicy(RevPolicy):
         """Keep the point for guidance only (ReV's own steering never sees it)."""
         self.set_referring_points(None if p3 is None else [p3])
 
-    def set_referring_points(self, points, new: bool | None = None) -> str:  # new: RevPolicy's hint, unused
-        """Keep the points for guidance only, in order."""
+    def set_referring_points(self, points, new: bool | None = None) -> str:
+        """Keep the points for guidance only, in order (`new` is not needed: no slots to keep)."""
         self.release.set(points)
         return 'new'
 
@@ -249,13 +251,13 @@ class GuidedRevPolicy(RevPolicy):
 class WithheldPointPolicy:
     """Wraps a policy so that it never sees the referring point (the `none` baseline)."""
 
-    def __init__(self, policy):
+    def __init__(self, policy: ClosedLoopPolicy):
         self.policy = policy
 
     def set_referring_point(self, p3) -> None:
         """Ignored: the point is only used by the evaluation (RePR), not by the policy."""
 
-    def set_referring_points(self, points, new: bool | None = None) -> str:  # new: RevPolicy's hint, unused
+    def set_referring_points(self, points, new: bool | None = None) -> str:
         """Ignored likewise."""
         return 'ignored'
 

@@ -1,13 +1,10 @@
 """PolledSubscription: a subscription whose messages the node takes when it needs them.
 
 An rclpy executor wakes once for every message of an ordinary subscription, and each wake-up
-costs far more in Python than the message itself. `rev bench executor` (a 200 Hz
-sensor_msgs/JointState stream, a subscriber spinning a 30 Hz timer; 2026-12-22, the project's
-2-core VM): 19.1% of a core, 956 us per message, with a callback under the
-SingleThreadedExecutor; 5.2%, 263 us, with this subscription taken by the timer (every
-message taken). The arm's 200 Hz joint states and joint commands are read that way where a
-periodic loop uses them anyway (the sim's physics tick, ik_node's command loop, policy_node's
-joint-state timer).
+costs far more in Python than the message itself; taken by a timer, a message costs a fraction
+of that (`rev bench executor`, docs/BENCHMARKS.md). The arm's 200 Hz joint states and joint
+commands are read that way where a periodic loop uses them anyway (the sim's physics tick,
+ik_node's command loop, policy_node's joint-state timer).
 
 The subscription is an ordinary one of the node (remappable, listed by `ros2 node info`, with
 the QoS given), in a callback group the executor never runs; its messages wait in the DDS

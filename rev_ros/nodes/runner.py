@@ -8,7 +8,7 @@ import os
 import sys
 import threading
 
-from rev_msgs_py.stop_watch import STOP_DEADLINE_S, StopRequest, disarm_stop_deadline, enable_stack_dumps
+from rev_runtime.stop_watch import STOP_DEADLINE_S, StopRequest, disarm_stop_deadline, enable_stack_dumps
 
 
 DESTROY_TIMEOUT_S = 5.0  # longest wait for rclpy's destroy_node at shutdown (_shutdown_quietly)
@@ -43,7 +43,7 @@ def run_node(name: str, description: str, config, make_node, args=None, on_exit=
     only then is rclpy shut down. A stop therefore exits 0 without a traceback.
 
     A clean-up that has not finished `stop_deadline_s` after the signal prints every thread's
-    stack and exits 1 instead of hanging (rev_msgs_py.stop_watch); `kill -USR1` prints the
+    stack and exits 1 instead of hanging (rev_runtime.stop_watch); `kill -USR1` prints the
     stacks of a running node.
 
     Args:
@@ -70,7 +70,7 @@ def run_node(name: str, description: str, config, make_node, args=None, on_exit=
     stop = StopRequest(stop_deadline_s)
     node = None
     try:
-        from rev_msgs_py.executors import executor_kind
+        from rev_runtime.executors import executor_kind
         executor_kind()  # a bad REV_EXECUTOR is a start-up failure, not a traceback in the spin loop
         node = make_node()
     except Exception as err:  # start-up failures end with a message, not a traceback
@@ -91,7 +91,7 @@ def run_node(name: str, description: str, config, make_node, args=None, on_exit=
 def _spin_until(node, stop: StopRequest, kind=None, poll_s: float = 0.1) -> None:
     """Spin `node` until a stop is requested or the context goes away (ExternalShutdown)."""
     from rclpy.executors import ExternalShutdownException
-    from rev_msgs_py.executors import make_executor
+    from rev_runtime.executors import make_executor
     executor = make_executor(node.context, kind)
     executor.add_node(node)
     try:
