@@ -26,6 +26,7 @@ from rev_core.config import RevConfig
 from rev_core.dp_model import CHUNK_RESIDUAL, DELTA_SCALE, METHOD_FILE, DpModel, point_token
 from rev_core.guidance import guidance_step, guided_ddim_sample
 from rev_core.policy import RevPolicy, Segment
+from rev_core.policy_inputs import encoder_input
 
 RELEASE_RADIUS_M = 0.03
 
@@ -44,7 +45,8 @@ class _PointRelease:
     """Guidance points in order; each is released once the tcp has come within radius_m of it."""
 
     def __init__(self, radius_m: float):
-        self.radius_m, self.points, self.passed = radius_m, [], 0
+        self.radius_m, self.passed = radius_m, 0
+        self.points: list[np.ndarray] = []
 
     def set(self, points):
         self.points = [] if points is None else [np.asarray(p, dtype=np.float64).reshape(3) for p in points]
@@ -90,7 +92,8 @@ class DpPolicy:
         self.generator = torch.Generator().manual_seed(seed)
         self.k, self.device = None, torch.device('cpu')
         self.release = _PointRelease(release_radius_m)
-        self._steps, self._last = 0, None
+        self._steps = 0
+        self._last: np.ndarray | None = None  # the last commanded action (set by reset)
 
     @classmethod
     def from_checkpoint(cls, ckpt_dir, **kw) -> 'DpPolicy':
@@ -137,14 +140,14 @@ class DpPolicy:
         """Sample a chunk from `obs` and return its first N2 actions as a Segment."""
         t0 = time.perf_counter()
         current = self._action(obs.tcp_pose, obs.gripper)
-        if self.cfg.labels == 'commanded' and self._steps > 0:
+        if self.cfg.labels == 'commanded' and self._steps > 0 and self._last is not None:
             current = self._last  # trained on commanded labels: continue from the last command
         if self.done:
             return self._hold(current)
         self.release.observe(obs.tcp_pose)
         with torch.no_grad():
             start = self._tensor(self.norm.normalize(current))[None]  # (1, 8)
-            feat = self.model.encoder(RevPolicy._encoder_input(self, obs), start)  # same input as ReV's
+            feat = self.model.encoder(encoder_input(obs, self.cfg.encoder, self.device), start)  # as ReV's
             has = torch.tensor([self.condition_on_point and self.point is not None])
             pt = self._tensor(self.norm.normalize_point(self.point if self.point is not None else np.zeros(3)))[None]
             cond = self.model.condition(feat, torch.tensor([self._steps]), point_token(pt, has))
@@ -203,8 +206,8 @@ class GuidedRevPolicy(RevPolicy):
         self.guidance_scale = float(guidance_scale)
         self.release = _PointRelease(release_radius_m)
 
-    @classmethod
-    def from_checkpoint(cls, ckpt_dir, guidance_scale=0.5, **kw) -> 'GuidedRevPolicy':
+    @classmethod  # options by keyword only (as rev_core.methods.load_method passes them), hence the override
+    def from_checkpoint(cls, ckpt_dir, guidance_scale=0.5, **kw) -> 'GuidedRevPolicy':  # type: ignore[override]
         model, cfg, normalizer = ck.load_model(ckpt_dir, ema=True)
         return cls(model, cfg, normalizer, guidance_scale=guidance_scale, **kw)
 

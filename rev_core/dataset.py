@@ -3,8 +3,8 @@
 Each demonstration is resampled once to the N fine actions of `rev_core.trajectory`, every
 anchor j is paired with the frame nearest in time to it, and the encoder input of those
 frames only is prepared once: images resized to the model resolution (uint8), point clouds
-built by `rev_core.pointcloud.cloud_from_frame` (the function the policy uses), or states. `TrainingSet.sample_batch` then applies the
-data recipe per sample and returns normalised tensors.
+built by `rev_core.pointcloud.cloud_from_frame` (the function the policy uses), or states.
+`TrainingSet.sample_batch` then applies the data recipe per sample and returns normalised tensors.
 """
 from __future__ import annotations
 
@@ -67,7 +67,7 @@ class Demonstration:
 
     def depth_frame(self, j: int) -> DepthFrame:
         """Frame j as a DepthFrame (ValueError when the demonstration has no depth)."""
-        if self.depth is None:
+        if self.depth is None or self.camera_k is None or self.base_T_camera is None:  # validated together
             raise ValueError('this demonstration holds no depth images (the points encoder needs them)')
         return DepthFrame(self.depth[j], self.camera_k, self.base_T_camera)
 
@@ -143,8 +143,8 @@ class TrainingSet:
         Returns:
             dict of tensors (keys in `rev_core.actions` and `rev_core.encoder.INPUT_KEYS`):
             the encoder inputs (OBS_IMAGE / SEG_IMAGE (B, 3, S, S) uint8, or OBS_POINTS /
-            SEG_POINTS (B, M, 3|6) float32, or OBS_STATE / SEG_STATE), OBS_PROPRIO / SEG_PROPRIO (B, 8), ANCHORS (B, N1, 8), SPLIT (B,),
-            REF_SLOT (B,) (-1 when none), HAS_REF (B,) bool, REF_POINT (B, 3),
+            SEG_POINTS (B, M, 3|6) float32, or OBS_STATE / SEG_STATE), OBS_PROPRIO / SEG_PROPRIO (B, 8),
+            ANCHORS (B, N1, 8), SPLIT (B,), REF_SLOT (B,) (-1 when none), HAS_REF (B,) bool, REF_POINT (B, 3),
             SEGMENT (B, N2, 8), SEG_INDEX (B,); all poses normalised.
         """
         n1, n2 = self.cfg.trajectory.n1, self.cfg.trajectory.n2

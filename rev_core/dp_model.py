@@ -14,7 +14,8 @@ absolute (`chunk: absolute`, the default since the first pick_place run) or as t
 (chunk - chunk[0]) * delta_scale (`chunk: residual`; the gripper stays absolute). Residual
 chunks compound the tracking lag: the demonstrations are measured poses, so commanding them
 leaves the arm behind, and each chunk starts from where the arm is rather than where the
-demonstration was at that step (the first 8000-step pick_place run never reached the cube). The condition tokens are [observation, step j, point]; the point token
+demonstration was at that step (the first 8000-step pick_place run never reached the cube).
+The condition tokens are [observation, step j, point]; the point token
 is built from (normalised point, 1) or (0, 0, 0, 0) when no point is given, so the same
 network also runs unconditioned (the `guided` baseline uses that mode).
 
@@ -155,8 +156,9 @@ class DpTrainingSet(TrainingSet):
         self.horizon = horizon or chunk_horizon(cfg.trajectory.n2)
 
     def sample_batch(self, rng: np.random.Generator, batch_size: int) -> dict:
-        """dict: the encoder input (OBS_IMAGE (B, 3, S, S) uint8 or a cloud, as TrainingSet), OBS_PROPRIO (B, 8), CHUNK (B, H, 8), CHUNK_STEP (B,),
-        REF_POINT (B, 3), HAS_REF (B,) bool; poses and point normalised."""
+        """dict: the encoder input (OBS_IMAGE (B, 3, S, S) uint8 or a cloud, as TrainingSet),
+        OBS_PROPRIO (B, 8), CHUNK (B, H, 8), CHUNK_STEP (B,), REF_POINT (B, 3), HAS_REF (B,) bool;
+        poses and point normalised."""
         n1, n2 = self.cfg.trajectory.n1, self.cfg.trajectory.n2
         rows = [self._sample_chunk(rng, n1, n2) for _ in range(batch_size)]
         chunks = self.normalizer.normalize(np.stack([r[0] for r in rows]))  # (B, H, 8)

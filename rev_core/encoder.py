@@ -126,6 +126,9 @@ class PointCloudEncoder(nn.Module):
         cfg: encoder configuration.
     """
 
+    centre: torch.Tensor  # buffers (declared: nn.Module's __getattr__ types them as Tensor | Module)
+    half_extent: torch.Tensor
+
     def __init__(self, cfg: EncoderConfig):
         super().__init__()
         lo, hi = torch.tensor(cfg.crop_min), torch.tensor(cfg.crop_max)

@@ -5,7 +5,7 @@
 | rev        | ReV        | TPP + masked denoising (anchor k inpainted) |
 | linear, cubic, min_snap | ReV | as rev, LDH replaced by interpolation |
 | none       | ReV        | nothing: the point is withheld from the policy |
-| guided     | dp_concat (point withheld) or, given a ReV checkpoint, its GDH with the point withheld | guidance (`rev_core.guidance`) |
+| guided     | dp_concat, or ReV (its GDH) | guidance (`rev_core.guidance`), the point withheld |
 | dp_concat  | dp_concat  | the point concatenated to the observation |
 
 Every one is a `rev_core.closed_loop.ClosedLoopPolicy` (reset, set_referring_points, step -> Segment, done).

@@ -32,10 +32,15 @@ moved by at most `retarget_m` (5 cm), the translation constraints follow the poi
 slots and the history are kept (a tracked, moving point). None or [] clears the list.
 Known entries (history anchors, the referring translations, segment end points) are copied
 into the physical output exactly. Poses leave the policy with qw >= 0 (docs/INTERFACES.md).
+
+RevPolicy keeps the episode (history, points, step); its bases hold the rest, each in its module:
+`rev_core.policy_inputs` (Observation, network calls, encoder input), `rev_core.policy_heads`
+(GDH and LDH sampling) and `rev_core.policy_slots` (TPP, slot choice, gripper guard).
 """
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -43,62 +48,15 @@ import torch
 
 from rev_core import actions as A
 from rev_core.checkpoint import load_model
-from rev_core.diffusion import ddim_sample, initial_noise
-from rev_core.frame_fit import fit_images
 from rev_core.interpolation import INTERPOLATORS
-from rev_core.local_head import from_residual, to_residual
-from rev_core.masks import gdh_mask, gdh_referring_mask, ldh_mask
-from rev_core.pointcloud import CloudSettings, DepthFrame, cloud_from_frame
-from rev_core.traced import TracedCall
+from rev_core.policy_heads import INTERPOLATOR_LDH
+from rev_core.policy_inputs import Observation, PlanAborted
+from rev_core.policy_slots import CHECKPOINT_GUARD, SlotPlanning, guarded_slots
+
+__all__ = ['CHECKPOINT_GUARD', 'INTERPOLATOR_LDH', 'POINT_RETARGET_M', 'Observation', 'PlanAborted', 'RevPolicy',
+           'Segment', 'guarded_slots']
 
 POINT_RETARGET_M = 0.05  # moves up to this re-target the same slots; larger ones are new points
-INTERPOLATOR_LDH = 'ldh'
-CHECKPOINT_GUARD = 'checkpoint'  # RevPolicy(gripper_guard=...): the checkpoint's slot_transformer.gripper_guard
-
-
-class PlanAborted(Exception):
-    """A step given up because `RevPolicy.abort` said so (the policy's state is as before it)."""
-
-
-def guarded_slots(gripper, before: int, after: int) -> np.ndarray:
-    """The `before` slots ahead of each gripper change and the `after` slots from it on.
-
-    A change is at slot t when gripper[t] != gripper[t - 1] (t is the first anchor with the new
-    command); slots t - before .. t + after - 1 are guarded. (0, 0) guards nothing.
-
-    Args:
-        gripper: (N1,) binary gripper command per anchor (1 = closed).
-        before, after: guard widths, anchors (>= 0).
-
-    Returns:
-        (N1,) bool.
-    """
-    out = np.zeros(np.size(gripper), dtype=bool)
-    for t in A.gripper_change_indices(gripper):
-        out[max(t - before, 0): t + after] = True
-    return out
-
-
-@dataclass
-class Observation:
-    """What the policy sees at one anchor step.
-
-    Args:
-        image: (H, W, 3) uint8 RGB of any size (fitted to the model input by rev_core.frame_fit).
-        tcp_pose: (7,) measured pose x y z qx qy qz qw, m.
-        gripper: gripper state in 0..1 (1 = closed; thresholded at 0.5).
-        depth: the depth image with its intrinsics and base_T_camera (a
-            `rev_core.pointcloud.DepthFrame`), aligned with `image`; required by
-            `encoder.type: points` checkpoints, ignored by 'rgb' ones.
-        state: (state_dim,) privileged simulator state (object pose, goal), required by the
-            DIAGNOSTIC `encoder.type: state` checkpoints only (simulation, never a live robot).
-    """
-
-    image: np.ndarray
-    tcp_pose: np.ndarray
-    gripper: float
-    depth: DepthFrame | None = None
-    state: np.ndarray | None = None
 
 
 @dataclass
@@ -132,7 +90,7 @@ class Segment:
         return self.i + 1
 
 
-class RevPolicy:
+class RevPolicy(SlotPlanning):
     """Closed-loop ReV policy.
 
     Args:
@@ -167,7 +125,7 @@ class RevPolicy:
 
     def __init__(self, model, cfg, normalizer, device='cpu', ddim_steps=None, tpp_every=None,
                  interpolator=INTERPOLATOR_LDH, seed=0, num_threads=1, retarget_m=POINT_RETARGET_M,
-                 noise_scale=1.0, gripper_guard=CHECKPOINT_GUARD, trace=True, batched_guard=True):
+                 noise_scale=1.0, gripper_guard=CHECKPOINT_GUARD, trace=True, batched_guard=True) -> None:
         if interpolator != INTERPOLATOR_LDH and interpolator not in INTERPOLATORS:
             raise ValueError(f'interpolator must be ldh or one of {sorted(INTERPOLATORS)}')
         if tpp_every is not None and tpp_every < 1:
@@ -194,7 +152,8 @@ class RevPolicy:
         self._history: list[np.ndarray] = []
         self._restart, self._tpp_pending, self._steps = False, False, 0
         self.abort = None       # () -> bool, polled before every network call: True gives the step up
-        self.on_anchors = None  # (anchors (N1, 8) wire quaternions, ks) -> None, as soon as the GDH is done
+        # (anchors (N1, 8) wire quaternions, ks) -> None, as soon as the GDH is done
+        self.on_anchors: Callable[[np.ndarray, list[int | None]], None] | None = None
 
     @classmethod
     def from_checkpoint(cls, ckpt_dir, device='cpu', ddim_steps=None, tpp_every=None,
@@ -205,40 +164,6 @@ class RevPolicy:
         return cls(model, cfg, normalizer, device, ddim_steps, tpp_every, interpolator, seed, num_threads,
                    noise_scale=noise_scale, gripper_guard=gripper_guard, trace=trace,
                    batched_guard=batched_guard)
-
-    @property
-    def trace(self) -> bool:
-        """True when the networks run as traces (`rev_core.traced.TracedCall`)."""
-        return self._trace
-
-    @trace.setter
-    def trace(self, value: bool) -> None:
-        self._trace = bool(value)
-        self._net = {}
-
-    def _run(self, name: str, *args):
-        """Call the model's network `name` (encoder, tpp, gdh, ldh), traced when `trace` is on; a
-        network replaced on the model gets a fresh trace. Raises PlanAborted when `abort` says so."""
-        if self.abort is not None and self.abort():
-            raise PlanAborted('step given up')
-        module, call = getattr(self.model, name), self._net.get(name)
-        if call is None or call.module is not module:
-            call = self._net[name] = TracedCall(module, self._trace)
-        return call(*args)
-
-    @property
-    def gripper_guard(self) -> tuple[int, int] | None:
-        """(before, after) slots TPP leaves free around a gripper change, None when off."""
-        return self._gripper_guard
-
-    @gripper_guard.setter
-    def gripper_guard(self, value) -> None:
-        if isinstance(value, str) and value == CHECKPOINT_GUARD:
-            value = self.cfg.slot_transformer.gripper_guard
-        guard = None if value is None or not any(value) else tuple(int(v) for v in value)
-        if guard is not None and (len(guard) != 2 or min(guard) < 0):
-            raise ValueError(f'gripper_guard must be (before, after) anchors >= 0, got {value}')
-        self._gripper_guard = guard
 
     def warm_up(self, obs: Observation | None = None) -> float:
         """Trace the networks now (steps with and without a new referring point on `obs`, by
@@ -279,23 +204,9 @@ class RevPolicy:
 
     # ----------------------------------------------------------------- state
     @property
-    def i(self) -> int:
-        """Index of the last anchor in the history (the next segment starts there)."""
-        return len(self._history) - 1
-
-    @property
-    def history(self) -> np.ndarray:
-        """(i + 1, 8) anchor history."""
-        return np.stack(self._history)
-
-    @property
     def done(self) -> bool:
         """True once the last anchor N1 - 1 has been reached."""
         return self.i >= self.n1 - 1
-
-    def reached(self, j: int) -> bool:
-        """True once point j's anchor is in the history (its segment has been commanded)."""
-        return self.ks[j] is not None and bool(self._history) and self.ks[j] <= self.i
 
     def _current(self) -> int | None:
         """Index of the first point not yet reached, else the last point, None without points."""
@@ -314,11 +225,6 @@ class RevPolicy:
         """Slot of `point` (None without a point or before TPP ran)."""
         j = self._current()
         return None if j is None else self.ks[j]
-
-    def _action(self, tcp_pose, gripper) -> np.ndarray:
-        a = A.make_action(np.asarray(tcp_pose, dtype=np.float64), np.asarray(gripper))
-        a[A.ROT] = A.to_hemisphere(a[A.ROT], self.norm.quat_reference)
-        return a
 
     def reset(self, tcp_pose7, gripper) -> None:
         """Start an episode: history = [current pose]; keeps a referring point (TPP re-runs)."""
@@ -368,7 +274,7 @@ class RevPolicy:
             self._history, self._restart, self._steps = [self._action(obs.tcp_pose, obs.gripper)], False, 0
         if self.done:
             return self._hold_segment()
-        timings = {}
+        timings: dict[str, float] = {}
         try:
             with torch.inference_mode():
                 feat = self._timed(timings, 'encode_ms', self._encode, obs)
@@ -396,204 +302,6 @@ class RevPolicy:
         t = time.perf_counter()
         out = fn(*args)
         timings[key] = (time.perf_counter() - t) * 1e3
-        return out
-
-    def _tpp_due(self) -> bool:
-        if not self.points or self.i >= self.n1 - 1:
-            return False
-        if self.tpp_every is not None and self._steps % self.tpp_every == 0:
-            self.ks = [None] * len(self.points)  # the ablation re-predicts every slot, reached or not
-            return True
-        return self._tpp_pending and bool(self._pending_points())
-
-    def _proprio(self, obs: Observation) -> np.ndarray:
-        """(8,) the pose + gripper the encoder sees: the measured ones, or for a checkpoint trained
-        on commanded labels its own last commanded anchor (what its training proprioception was)."""
-        if self.cfg.labels == 'commanded':
-            return self._history[-1]
-        return self._action(obs.tcp_pose, obs.gripper)
-
-    def _encode(self, obs: Observation) -> torch.Tensor:
-        proprio = self._tensor(self.norm.normalize(self._proprio(obs)))[None]
-        return self._run('encoder', self._encoder_input(obs), proprio)  # (1, F)
-
-    def _encoder_input(self, obs: Observation) -> torch.Tensor:
-        """(1, 3, S, S) uint8 image, (1, M, 3|6) cloud or (1, state_dim) state, as the
-        checkpoint's encoder.type needs."""
-        enc = self.cfg.encoder
-        if enc.type == 'points':
-            if obs.depth is None:
-                raise ValueError('this checkpoint observes point clouds: the Observation needs depth')
-            return self._tensor(cloud_from_frame(obs.depth, CloudSettings.from_encoder(enc), obs.image))[None]
-        if enc.type == 'state':
-            if obs.state is None or np.shape(obs.state) != (enc.state_dim,):
-                raise ValueError(f'this DIAGNOSTIC checkpoint observes the simulator state: the Observation '
-                                 f'needs state ({enc.state_dim},); it runs in simulation only')
-            return self._tensor(obs.state)[None]
-        return fit_images(np.asarray(obs.image)[None], enc.image_size).to(self.device)
-
-    def _tensor(self, x) -> torch.Tensor:
-        return torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)
-
-    def _padded_history(self) -> np.ndarray:
-        known = np.zeros((self.n1, A.ACTION_DIM))
-        known[: self.i + 1] = self.history
-        return known
-
-    def _pending_points(self) -> list[int]:
-        """Indices of the points whose anchor is not in the history yet, in order."""
-        return [j for j in range(len(self.points)) if not self.reached(j)]
-
-    def _plan_through_new_slots(self, feat, timings: dict) -> np.ndarray:
-        """TPP for every pending point in order (i < k_1 < k_2 < ... <= N1 - 1, None if no
-        room), then the global plan through them: (N1, 8) physical anchors. Sets timings'
-        tpp_ms (the TPP network and the slot choice) and gdh_ms (every GDH sample).
-
-        With `gripper_guard` the slots need an unsteered plan first. With `batched_guard` that
-        plan and the plan through TPP's unguarded slots are sampled in one batch of two: when
-        the guard moves no slot the second one is the plan (one GDH pass where the sequential
-        order needs two, so the reaction to a new point is faster: docs/BENCHMARKS.md); when it
-        moves one, the plan is sampled again through the guarded slots from the noise drawn for it. Each sample
-        starts from the noise the sequential order gives it, so both orders plan the same.
-        """
-        t0 = time.perf_counter()
-        pending, logits = self._slot_logits(feat)
-        ks = self._choose_slots(pending, logits, np.zeros(self.n1, dtype=bool))
-        plan, noise, gdh_ms = None, None, 0.0
-        if self.gripper_guard is not None and pending:
-            t = time.perf_counter()
-            if self.batched_guard:
-                self._assign_slots(pending, ks)
-                noise = [self._initial_noise(), self._initial_noise()]  # the sequential order's draws
-                unsteered = self._padded_history(), gdh_mask(self.i, self.n1)
-                guide, plan = self._sample_batch(feat, [unsteered, self._gdh_known()], noise)
-                guarded = self._guard(guide)
-            else:
-                guarded = self._guarded_slots(feat)
-            gdh_ms = (time.perf_counter() - t) * 1e3
-            guarded_ks = self._choose_slots(pending, logits, guarded)
-            if guarded_ks != ks:  # the guard moved a slot: the batch's plan went through the old one
-                ks, plan = guarded_ks, None
-                if self.batched_guard:
-                    self.guard_resamples += 1
-        self._assign_slots(pending, ks)
-        self.tpp_calls += 1
-        self._tpp_pending = False
-        timings['tpp_ms'] = (time.perf_counter() - t0) * 1e3 - gdh_ms
-        if plan is None:
-            t = time.perf_counter()
-            plan = self._sample_batch(feat, [self._gdh_known()], None if noise is None else noise[1:])[0]
-            gdh_ms += (time.perf_counter() - t) * 1e3
-        timings['gdh_ms'] = gdh_ms
-        return plan
-
-    def _slot_logits(self, feat) -> tuple[list[int], list[torch.Tensor]]:
-        """The pending points that get a slot (the last ones wait unassigned, k = None, when
-        there are more than free slots) and TPP's (N1,) slot logits of each."""
-        hist = self._tensor(self.norm.normalize(self._padded_history()))[None]
-        split = torch.tensor([self.i], device=self.device)
-        pending = self._pending_points()
-        for j in pending[self.n1 - 1 - self.i:]:
-            self.ks[j] = None
-        pending = pending[:self.n1 - 1 - self.i]
-        logits = [self._run('tpp', hist, split, self._tensor(self.norm.normalize_point(self.points[j]))[None],
-                            feat)[0] for j in pending]
-        return pending, logits
-
-    def _choose_slots(self, pending: list[int], logits: list[torch.Tensor], guarded: np.ndarray) -> list[int]:
-        """k_j = the best slot after k_{j-1} (and after i) that keeps room for the later points
-        and is not `guarded` (N1,) bool, unless every such slot is guarded."""
-        lowest, ks = self.i + 1, []
-        slots = torch.arange(self.n1, device=self.device)
-        blocked_by_guard = torch.as_tensor(guarded, device=self.device)
-        for n, scores in enumerate(logits):
-            highest = self.n1 - 1 - (len(pending) - 1 - n)  # keep a slot for each later point
-            outside = (slots < lowest) | (slots > highest)
-            blocked = outside | blocked_by_guard
-            scores = scores.clone()
-            scores[blocked if not bool(blocked.all()) else outside] = float('-inf')
-            ks.append(int(scores.argmax()))
-            lowest = ks[-1] + 1
-        return ks
-
-    def _assign_slots(self, pending: list[int], ks: list[int]) -> None:
-        for j, k in zip(pending, ks):
-            self.ks[j] = k
-
-    def _guarded_slots(self, feat) -> np.ndarray:
-        """(N1,) bool: the slots `gripper_guard` keeps free, around the gripper changes of the
-        history followed by an unsteered global plan (one extra GDH sample)."""
-        if self.gripper_guard is None:
-            return np.zeros(self.n1, dtype=bool)
-        return self._guard(self._sample_anchors(feat, self._padded_history(), gdh_mask(self.i, self.n1)))
-
-    def _guard(self, unsteered: np.ndarray) -> np.ndarray:
-        """(N1,) bool: the slots `gripper_guard` keeps free around the gripper changes of the
-        unsteered plan (N1, 8) (its history and what the GDH plans after it)."""
-        return guarded_slots(unsteered[:, A.GRIPPER], *self.gripper_guard)
-
-    def _gdh_known(self) -> tuple[np.ndarray, np.ndarray]:
-        known, mask = self._padded_history(), gdh_mask(self.i, self.n1)
-        for j in self._pending_points():
-            k = self.ks[j]
-            if k is not None and k > self.i:
-                known[k, A.TRANS] = self.points[j]
-                mask = np.maximum(mask, gdh_referring_mask(self.i, k, self.n1))
-        return known, mask
-
-    def _predict_anchors(self, feat) -> np.ndarray:
-        return self._sample_anchors(feat, *self._gdh_known())
-
-    def _sample_anchors(self, feat, known: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        """(N1, 8) physical anchors from the GDH, `known` (N1, 8) inpainted where `mask` is set."""
-        return self._sample_batch(feat, [(known, mask)])[0]
-
-    def _initial_noise(self) -> torch.Tensor:
-        """(1, N1, 8) z_T of one GDH sample, drawn from the policy's generator."""
-        return initial_noise(torch.empty((1, self.n1, A.ACTION_DIM), device=self.device), self.generator,
-                             self.noise_scale)
-
-    def _sample_batch(self, feat, problems, noise=None) -> list[np.ndarray]:
-        """GDH samples of several (known (N1, 8), mask (N1, 8)) problems in one batch, each from
-        its (1, N1, 8) `noise` (drawn now, in order, when None): a list of (N1, 8) physical anchors."""
-        noise = [self._initial_noise() for _ in problems] if noise is None else noise
-        m = torch.stack([self._tensor(mask) for _, mask in problems]).bool()
-        known = torch.stack([self._tensor(self.norm.normalize(k)) for k, _ in problems])
-        feats = feat.expand(len(problems), *feat.shape[1:])
-
-        def denoise(z, t):
-            return self._run('gdh', z, m, t, feats)
-        z = ddim_sample(denoise, self.model.schedule, known, m, self.ddim_steps, initial=torch.cat(noise))
-        return [self._to_physical(z[b], k, mask) for b, (k, mask) in enumerate(problems)]
-
-    def _interpolate(self, anchors: np.ndarray, feat) -> np.ndarray:
-        i = self.i
-        if self.interpolator != INTERPOLATOR_LDH:
-            return INTERPOLATORS[self.interpolator](anchors, i, self.n2)
-        known = np.zeros((self.n2, A.ACTION_DIM))
-        known[0], known[-1] = anchors[i], anchors[i + 1]
-        mask = ldh_mask(self.n2)
-        m = self._tensor(mask)[None].bool()
-        pair = self._tensor(self.norm.normalize(known[[0, -1]]))[None]  # (1, 2, 8)
-        seg, scale = torch.tensor([i], device=self.device), self.cfg.local_head.residual_scale
-        known_z = to_residual(self._tensor(self.norm.normalize(known))[None], pair, scale)  # (1, N2, 8)
-
-        def denoise(z, t):
-            return self._run('ldh', z, m, t, feat, pair, seg)
-        z = ddim_sample(denoise, self.model.schedule, known_z, m, self.ddim_steps, self.generator,
-                        noise_scale=self.noise_scale)
-        return self._to_physical(from_residual(z, pair, scale)[0], known, mask)
-
-    def _to_physical(self, z: torch.Tensor, known: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        """Unnormalise, fix quaternions and gripper, then copy the known entries exactly."""
-        x = self.norm.unnormalize(z.double().cpu().numpy())
-        x[:, A.ROT] = A.to_hemisphere(x[:, A.ROT], self.norm.quat_reference)
-        x[:, A.GRIPPER] = A.binarize_gripper(x[:, A.GRIPPER])
-        return np.where(mask > 0, known, x)
-
-    def _wire(self, anchors: np.ndarray) -> np.ndarray:
-        out = anchors.copy()
-        out[:, A.ROT] = A.to_wire_quat(out[:, A.ROT])
         return out
 
     def _hold_segment(self) -> Segment:

@@ -45,7 +45,7 @@ def summarise(outcomes, sms_lambda: float, eps: float = PENETRATION_EPS_M,
     Returns:
         One dict per (task, setting, method), in the order the groups first appear.
     """
-    groups = {}
+    groups: dict[tuple, list] = {}
     for o in outcomes:
         groups.setdefault((o.task, o.setting, o.method), []).append(o)
     rows = []

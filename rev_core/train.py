@@ -77,11 +77,12 @@ def seed_everything(seed: int) -> np.random.Generator:
 
 def make_optimizer(model: torch.nn.Module, cfg: RevConfig) -> torch.optim.AdamW:
     tc = cfg.train
-    kwargs = dict(lr=tc.lr, betas=tuple(tc.betas), eps=tc.eps, weight_decay=tc.weight_decay)
+    betas = tc.betas[0], tc.betas[1]  # validated: two floats
     try:  # the fused CPU kernel is ~1.5x faster for these many small tensors
-        return torch.optim.AdamW(model.parameters(), fused=True, **kwargs)
+        return torch.optim.AdamW(model.parameters(), lr=tc.lr, betas=betas, eps=tc.eps,
+                                 weight_decay=tc.weight_decay, fused=True)
     except (RuntimeError, TypeError):
-        return torch.optim.AdamW(model.parameters(), **kwargs)
+        return torch.optim.AdamW(model.parameters(), lr=tc.lr, betas=betas, eps=tc.eps, weight_decay=tc.weight_decay)
 
 
 def _resume(out: Path, model, ema: Ema, optimizer) -> int:
@@ -181,7 +182,9 @@ def train(demos: list[Demonstration], cfg: RevConfig, out_dir, resume: bool = Fa
     if resume:
         rng = seed_everything(tc.seed + start)
     every = log_every or tc.log_every
-    history, evals, t0 = [], [], time.perf_counter()
+    history: list[dict] = []
+    evals: list[dict] = []
+    t0 = time.perf_counter()
     bar = tqdm(range(start, tc.steps), disable=not progress, desc='train', initial=start, total=tc.steps)
     for step in bar:
         for g in optimizer.param_groups:

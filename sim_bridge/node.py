@@ -174,7 +174,8 @@ class SimBridgeNode(Node):
         off = float(np.max(np.abs(np.asarray(q7[:6], dtype=float) - start)))
         self._captured = off <= self.cfg.reset_capture_rad
         if not self._captured:
-            self._warn('capture', f'holding the arm at its start pose after a start or reset: the joint command is {off:.3f} rad '
+            self._warn('capture', 'holding the arm at its start pose after a start or reset: '
+                                  f'the joint command is {off:.3f} rad '
                                   f'away (more than reset_capture_rad {self.cfg.reset_capture_rad} rad); waiting for '
                                   f'the command source to ramp to the measured joints')
         return self._captured

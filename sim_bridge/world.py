@@ -159,8 +159,9 @@ class SimWorld:
         qd6 = np.zeros(6) if qd6 is None else np.minimum(np.maximum(qd6, -self.max_velocity), self.max_velocity)
         c, r = self.client, self.robot
         for k, j in enumerate(self.arm_idx):
-            p.setJointMotorControl2(r, j, p.POSITION_CONTROL, targetPosition=float(cmd[k]), targetVelocity=float(qd6[k]),
-                                    force=self.max_force[k], maxVelocity=self.max_velocity[k], physicsClientId=c)
+            p.setJointMotorControl2(r, j, p.POSITION_CONTROL, targetPosition=float(cmd[k]),
+                                    targetVelocity=float(qd6[k]), force=self.max_force[k],
+                                    maxVelocity=self.max_velocity[k], physicsClientId=c)
         for j in self.finger_idx:
             p.setJointMotorControl2(r, j, p.POSITION_CONTROL, targetPosition=0.5 * cmd[6],
                                     force=self.sim.grip_force_n, maxVelocity=self.sim.finger_max_velocity,

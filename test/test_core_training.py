@@ -84,5 +84,6 @@ def test_stop_after_then_resume_is_reproducible(tmp_path):
     assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
     one_go = tiny_config(n1=4, n2=3, steps=6)
     train(demos, one_go, tmp_path / 'c', progress=False)
-    assert not all(torch.equal(weights[0][k], v) for k, v in load_file(str(tmp_path / 'c' / 'ema.safetensors')).items()), \
+    uninterrupted = load_file(str(tmp_path / 'c' / 'ema.safetensors'))
+    assert not all(torch.equal(weights[0][k], v) for k, v in uninterrupted.items()), \
         'a resumed run reseeds its batches (seed + step): it is not the uninterrupted run'

@@ -28,7 +28,10 @@ def _header(rev, dp):
 def _same(a, b):
     assert (a.method, a.setting, a.seed, a.task_success, a.failure) == (b.method, b.setting, b.seed,
                                                                          b.task_success, b.failure)
-    assert a.min_distance_m == pytest.approx(b.min_distance_m) if a.min_distance_m is not None else b.min_distance_m is None
+    if a.min_distance_m is not None:
+        assert a.min_distance_m == pytest.approx(b.min_distance_m)
+    else:
+        assert b.min_distance_m is None
     np.testing.assert_allclose(a.tcp_path, b.tcp_path, atol=1e-5)
 
 

@@ -6,9 +6,10 @@ ik_node or sim_bridge_node; or a separate target streamer offering policy_node's
 lease (ik_node's stale timeout raised to 1 s, so only its liveliness watch can stop the arm
 within 0.5 s), while the test goes on publishing the circle until the restart, as policy_node's
 stream process does for up to about 0.1 s after a kill -9 of the node (ik_node ignores targets
-from a streamer whose liveliness it lost; without that, this case fails); or a /sim/reset teleports the arm home while ik_node holds (the
-command ramps there, no jump). The killed policy_node is test_fault_episode.py (the real node
-mid-episode); `rev bench faults` also runs the stand-in 'target_source' victim here.
+from a streamer whose liveliness it lost; without that, this case fails); or a /sim/reset
+teleports the arm home while ik_node holds (the command ramps there, no jump). The killed
+policy_node is test_fault_episode.py (the real node mid-episode); `rev bench faults` also runs
+the stand-in 'target_source' victim here.
 """
 import pytest
 

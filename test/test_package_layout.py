@@ -1,5 +1,6 @@
 """The folder layout tells the architecture: no loose modules in rev_ros/ besides the
-allowed few, and no module imports the command-line layer (rev_ros.cli) except the CLI itself."""
+allowed few, no module imports the command-line layer (rev_ros.cli) except the CLI itself, and
+the lower layers (rev_core, rev_msgs_py, rev_runtime, sim_bridge) import none above them."""
 import ast
 from pathlib import Path
 

@@ -165,8 +165,9 @@ def test_bench_policy_times_what_the_points_path_adds(tmp_path):
         {'encoder': {'type': 'points', 'num_points': 64, 'point_widths': [16, 32], 'point_feature': 16}}))
     out = tmp_path / 'policy.json'
     proc = subprocess.run([sys.executable, '-m', 'rev_ros.cli.main', 'bench', 'policy', '--steps', '4',
-                           '--rounds', '2', '--train-steps', '0', '--no-eager', '--reaction-points', '0', '--points-overrides',
-                           str(tmp_path / 'points.yaml'), '--out', str(out)], capture_output=True, text=True, timeout=300)
+                           '--rounds', '2', '--train-steps', '0', '--no-eager', '--reaction-points', '0',
+                           '--points-overrides', str(tmp_path / 'points.yaml'), '--out', str(out)],
+                          capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     o = json.loads(out.read_text())['points_overhead']
     assert o['encoder'] == {'policy': 'rgb', 'points': 'points'} and o['rounds'] == 2 and o['steps_per_round'] == 2

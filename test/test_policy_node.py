@@ -137,7 +137,8 @@ def test_valid_point_is_accepted_with_slot(policy_process):
     fake.point_pub.publish(make_point_stamped([0.25, 0.05, 0.15]))
 
     def has_k():
-        return any(t >= t0 and v.get('k', '') not in ('', None) and v.get('referring_point') for t, _, v in fake.statuses)
+        return any(t >= t0 and v.get('k', '') not in ('', None) and v.get('referring_point')
+                   for t, _, v in fake.statuses)
     assert fake.spin_until(has_k, 15.0), 'accepted point never produced a temporal slot k'
 
 

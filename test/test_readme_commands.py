@@ -178,7 +178,8 @@ def test_every_rev_command_of_the_readme_answers_help():
                 f'rev {" ".join(words)}: `rev {" ".join(key)} --help` has no {option}'
 
 
-@pytest.mark.parametrize('doc', ['README.md'] + sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / 'docs').glob('*.md')))
+@pytest.mark.parametrize('doc', ['README.md'] + sorted(p.relative_to(ROOT).as_posix()
+                                                       for p in (ROOT / 'docs').glob('*.md')))
 def test_relative_links_resolve(doc):
     path = ROOT / doc
     text = re.sub(r'^[ \t]*```.*?^[ \t]*```', '', path.read_text(), flags=re.S | re.M)

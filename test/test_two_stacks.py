@@ -54,7 +54,8 @@ def test_two_namespaced_stacks_follow_their_own_points(tmp_path):
                        120, procs, 'both episodes')
             node = observers['left']
             publishers = {name: node.count_publishers(name) for name in (
-                f'/left/{topics.JOINT_CTRL_SINGLE}', f'/right/{topics.JOINT_CTRL_SINGLE}', f'/{topics.JOINT_CTRL_SINGLE}',
+                f'/left/{topics.JOINT_CTRL_SINGLE}', f'/right/{topics.JOINT_CTRL_SINGLE}',
+                f'/{topics.JOINT_CTRL_SINGLE}',
                 f'/left/{topics.TARGET_POSE}', f'/right/{topics.TARGET_POSE}', f'/{topics.TARGET_POSE}')}
             codes = procs.stop()
     finally:

@@ -110,7 +110,8 @@ def demonstration_from_episode(log: EpisodeLog, kin, closed_fraction: float = CL
     if labels == 'commanded':
         times, tcp, gripper = _commanded(log, closed_fraction, kin)
     else:
-        times, tcp, gripper = jt[keep], tcp_poses(kin, np.asarray(log.q)[keep]), binary_gripper(log, closed_fraction)[keep]
+        times, tcp = jt[keep], tcp_poses(kin, np.asarray(log.q)[keep])
+        gripper = binary_gripper(log, closed_fraction)[keep]
     return Demonstration(times=times - t0, tcp=tcp, gripper=gripper,
                          image_times=it[in_span] - t0, images=np.asarray(log.rgb)[in_span],
                          depth=depth, camera_k=k, base_T_camera=base_T_camera,

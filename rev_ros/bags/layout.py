@@ -10,8 +10,11 @@ One rosbag2 directory per episode, written with rosbags (CDR, rosbag2 format ver
 | /camera/depth/image_raw | sensor_msgs/msg/Image | 32FC1 depth in m (optional) |
 | /camera/color/camera_info | sensor_msgs/msg/CameraInfo | intrinsics, one per colour frame |
 | /tf_static | tf2_msgs/msg/TFMessage | base_link -> camera optical frame (offline writer only) |
-| /rev/target_pose | geometry_msgs/msg/PoseStamped | commanded tcp targets in base_link, control rate (optional; the action labels) |
-| /sim/object_pose | geometry_msgs/msg/PoseStamped | the simulator's object pose in base_link, camera rate (optional; simulated demonstrations only, for the state diagnostic) |
+| /rev/target_pose | geometry_msgs/msg/PoseStamped | commanded tcp targets in base_link, control rate (optional) |
+| /sim/object_pose | geometry_msgs/msg/PoseStamped | the simulator's object pose in base_link, camera rate (optional) |
+
+/rev/target_pose holds the action labels; /sim/object_pose is written for simulated
+demonstrations only, for the state diagnostic.
 
 Header stamps are the recorded times; the bag's log times equal them for offline-written
 bags (the recorder logs receive times, as `ros2 bag record` does). Episode facts live in the

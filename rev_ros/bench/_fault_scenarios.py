@@ -298,7 +298,8 @@ LIVELINESS_PROOF_TIMEOUT_S = 1.0
 DISCONTINUITIES = VICTIMS + ('sim_reset',)  # sim_reset: /sim/reset teleports the arm while ik_node holds
 REST_SPEED_RAD_S = 0.02
 REST_BAND_RAD = 0.005  # at rest: every joint within this of where it stopped (0.29 deg)
-REST_WINDOW_S = 0.3  # ... for at least this long (s of simulated time) to the end of the record (5 mrad in 0.3 s: 0.017 rad/s)
+# ... for at least this long (s of simulated time) to the end of the record (5 mrad in 0.3 s: 0.017 rad/s)
+REST_WINDOW_S = 0.3
 SIM_CLOCK = ('publish_clock:=true',)  # joint states stamped in simulated time: rest is timed by the physics
 
 
@@ -386,8 +387,9 @@ def kill_and_recover(victim: str, log_dir, track_s: float = 3.0, after_s: float 
     a separate target streamer that offers policy_node's DDS liveliness lease (a killed
     policy_node), with ik_node's stale timeout raised to LIVELINESS_PROOF_TIMEOUT_S so that only
     its liveliness watch can stop the arm in time, while this process goes on publishing the
-    circle until the restart (the remains of the killed node, which ik_node must ignore); 'ik_node' and 'sim_bridge_node' are SIGKILLed
-    processes. Killed processes are restarted after `after_s`.
+    circle until the restart (the remains of the killed node, which ik_node must ignore);
+    'ik_node' and 'sim_bridge_node' are SIGKILLed processes. Killed processes are restarted
+    after `after_s`.
 
     Returns:
         {'rest_s': simulated s from the kill until the arm is at rest (None for the sim itself),

@@ -51,7 +51,8 @@ def run(args) -> int:
             episodes.append({'episode': k, 'done': bool(done), 'success': driver.success(),
                              'wall_s': round(time.monotonic() - t0, 1),
                              'object_position': driver.task_status.get('object_position')})
-            print(f'episode {k}: {"success" if driver.success() else "FAILED"} ({episodes[-1]["wall_s"]} s)', flush=True)
+            outcome = 'success' if driver.success() else 'FAILED'
+            print(f'episode {k}: {outcome} ({episodes[-1]["wall_s"]} s)', flush=True)
     finally:
         stopped = shut_down(list(procs.values()), driver)
     figures = {'task': args.task, 'seed': args.seed, 'checkpoint': checkpoint, 'episodes': episodes,
@@ -62,6 +63,7 @@ def run(args) -> int:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(figures, indent=2, default=str))
-    print(json.dumps({k: figures[k] for k in ('successes', 'exit_codes', 'problem_lines', 'machine', 'wall_s')}, indent=2))
+    shown = ('successes', 'exit_codes', 'problem_lines', 'machine', 'wall_s')
+    print(json.dumps({k: figures[k] for k in shown}, indent=2))
     print(f'written: {out}')
     return 0

@@ -5,7 +5,8 @@ LDH at the chosen DDIM step count, batch 1; TPP only on the first step after a r
 point, reported separately) as median / p99 in ms, per-stage medians, parameter count and
 float32 size, and training samples/s on synthetic arc demonstrations (128x128 images, as the
 simulator records; 'rgb' checkpoints only). Steps observe one rendered pick_place frame (rgb +
-depth), so a points checkpoint builds its cloud from a real depth image every step. Without --checkpoint a freshly initialised default-config model is used.
+depth), so a points checkpoint builds its cloud from a real depth image every step. Without
+--checkpoint a freshly initialised default-config model is used.
 The policy runs its networks as TorchScript traces (`rev_core.traced`, the shipped default);
 `latency_eager` is the same checkpoint and steps with `trace=False`, measured in the same run.
 Targets: median < 25 ms, p99 < 50 ms. Use --threads 2 to compare two intra-op threads.

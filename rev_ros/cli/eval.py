@@ -21,7 +21,8 @@ def add_parser(sub):
     p.add_argument('--workers', type=int, default=os.cpu_count() or 1,
                    help='worker processes for the in-process episodes (default: the number of cores)')
     p.add_argument('--dp-checkpoint', default='',
-                   help='dp_concat checkpoint for dp_concat and guided (default: checkpoints/<task>_dp_concat if present)')
+                   help='dp_concat checkpoint for dp_concat and guided '
+                        '(default: checkpoints/<task>_dp_concat if present)')
     p.add_argument('--guidance-scale', type=float, default=0.5, help='guided: guidance step size (0..1)')
     p.add_argument('--ddim-steps', type=int, default=None,
                    help="DDIM steps of every method's sampler, in-process (default: the checkpoint's)")

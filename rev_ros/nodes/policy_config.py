@@ -56,8 +56,7 @@ class PolicyNodeConfig:
             'ready' for rev/reset or a referring point.
         joint_state_timeout_s: joint states older than this hold the arm, s (0.01 to 60).
         arm_jump_m: a measured tcp jump larger than this (a reset, a restart) restarts the episode
-            from the measured pose and streams once ik_node has ramped its command there; a
-            smaller teleport restarts it with no hold, m (0.001 to 10).
+            from the measured pose, m (0.001 to 10).
         camera_width: accept only images this wide, px (0 to 100000); 0 = any size, each frame
             centre-cropped and resized to the model input (rev_core.frame_fit).
         camera_height: accept only images this high, px (0 to 100000); 0 = any size.

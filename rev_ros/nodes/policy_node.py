@@ -99,10 +99,6 @@ JOINT_STATE_PERIOD_S = 0.02  # /joint_states is read every this many s, its newe
 # point that comes meanwhile is planned (and shown) at once, not after the hold.
 PLANNING_HOLDS = ('holding_arm_jumped', 'holding_arm_resyncing')
 RESUME_MOVED_M = 0.01  # a tcp that moved more than this during such a hold is planned from again
-# A joint that moved farther than this, faster than it can be commanded, teleported even when the
-# tcp moved less than arm_jump_m: sim_bridge_node holds a reset arm until the command is this close
-# to it (its reset_capture_rad), which the old plan's targets never bring it.
-SMALL_JUMP_RAD = 0.05
 
 
 class PolicyNode(Node):
@@ -151,8 +147,9 @@ class PolicyNode(Node):
         self.feeder = PeriodicThread(1.0 / self.cfg.control_rate_hz, self._stream_tick, name='policy_stream_feed',
                                      on_error=self._on_stream_error)
         where = 'a child process' if self.cfg.stream == 'process' else 'a thread'
-        self.get_logger().info(f'checkpoint {self.checkpoint}, streaming at {self.cfg.control_rate_hz} Hz from {where} '
-                               f'({self.player.scheduling}); ' + (READY_HINT if not self.cfg.auto_start else 'auto_start'))
+        self.get_logger().info(f'checkpoint {self.checkpoint}, streaming at {self.cfg.control_rate_hz} Hz '
+                               f'from {where} ({self.player.scheduling}); '
+                               + (READY_HINT if not self.cfg.auto_start else 'auto_start'))
 
     def _make_player(self):
         """What publishes the targets (`stream` parameter): a child process or a thread."""
@@ -161,7 +158,8 @@ class PolicyNode(Node):
         if self.cfg.stream == 'thread':
             return StreamThread(period, self._publish_target, self.cfg.stream_priority, self._on_stream_error)
         spec = StreamSpec(f'{self.get_name()}_stream', self.get_namespace(),
-                          self.resolve_topic_name(self.cfg.target_pose_topic), self.resolve_topic_name(self.cfg.gripper_topic),
+                          self.resolve_topic_name(self.cfg.target_pose_topic),
+                          self.resolve_topic_name(self.cfg.gripper_topic),
                           self.cfg.base_frame, period, self.cfg.stream_priority,
                           bool(self.get_parameter('use_sim_time').value))
         return StreamProcess(spec, on_restart=self._refill_player, on_report=self._stream_tick)
@@ -210,7 +208,8 @@ class PolicyNode(Node):
         return ControllerConfig(control_dt=1.0 / cfg.control_rate_hz, time_scale_referring=cfg.time_scale_referring,
                                 referring_max_speed_mps=cfg.referring_max_speed_mps,
                                 referring_dwell=cfg.referring_dwell,
-                                referring_max_stretch=cfg.referring_max_stretch, lead_moving_points=cfg.lead_moving_points,
+                                referring_max_stretch=cfg.referring_max_stretch,
+                                lead_moving_points=cfg.lead_moving_points,
                                 point_lead_s=cfg.point_lead_s, follow_moving_points=cfg.follow_moving_points,
                                 follow_max_offset_m=cfg.follow_max_offset_m,
                                 reach=ReachHold(cfg.reach_tolerance_m, cfg.reach_max_hold_s))
@@ -354,14 +353,10 @@ class PolicyNode(Node):
         tcp = self.kin.fk(q).as_vector()
         if self.tcp_pose is not None and self.episode_active:
             jump = float(np.linalg.norm(tcp[:3] - self.tcp_pose[:3]))
-            moved = float(np.max(np.abs(np.asarray(q, dtype=float) - self.q6))) if self.q6 is not None else 0.0
-            teleported = (jump > self.cfg.arm_jump_m or moved > SMALL_JUMP_RAD) and self._teleported(
-                np.asarray(q, dtype=float), stamp if jumped_at is None else jumped_at)
-            if teleported and jump > self.cfg.arm_jump_m:
+            if jump > self.cfg.arm_jump_m and self._teleported(np.asarray(q, dtype=float),
+                                                               stamp if jumped_at is None else jumped_at):
                 self.restart_reason = f'the arm jumped {jump * 100:.1f} cm (reset or restart)'
                 self.jump_time = time.monotonic()
-            elif teleported:  # a small reset: planned from where the arm is, no hold (targets drive it there)
-                self.restart_reason = self.restart_reason or f'the arm jumped {jump * 100:.1f} cm (a small reset)'
         self.tcp_pose, self.q6, self.last_joint_time = tcp, np.asarray(q, dtype=float), time.monotonic()
         self.last_joint_stamp = stamp
         if self.episode_active and getattr(self, 'player', None) is not None:  # a referring anchor waits for it
@@ -435,7 +430,8 @@ class PolicyNode(Node):
 
     def _set_points(self, points: list):
         """A new point list (latest wins): starts, re-plans, or waits for the next rev/reset."""
-        same = len(points) == len(self.points) and all(np.linalg.norm(a - b) < 1e-6 for a, b in zip(points, self.points))
+        same = len(points) == len(self.points) and all(
+            np.linalg.norm(a - b) < 1e-6 for a, b in zip(points, self.points))
         new = len(points) != len(self.points) or any(
             np.linalg.norm(a - b) > self.cfg.retarget_m for a, b in zip(points, self.points))
         now = time.monotonic()
@@ -657,7 +653,8 @@ class PolicyNode(Node):
     def _moved_since_planned(self) -> bool:
         """The measured tcp is more than RESUME_MOVED_M from where the episode's first plan started."""
         start = getattr(self, '_planned_from', None)
-        return start is None or self.tcp_pose is None or float(np.linalg.norm(self.tcp_pose[:3] - start)) > RESUME_MOVED_M
+        return (start is None or self.tcp_pose is None
+                or float(np.linalg.norm(self.tcp_pose[:3] - start)) > RESUME_MOVED_M)
 
     def _replan_now(self, collect: bool = False):
         """Collect a finished plan and submit the next request between timer ticks, while an
@@ -726,8 +723,8 @@ class PolicyNode(Node):
             arrived, submitted = getattr(self, '_splice_timing', (None, None))
             if arrived is not None:
                 self.last_replan_ms = 1000.0 * (time.monotonic() - arrived)
-                stages = ', '.join(f'{k[:-3]} {v:.0f}' for k, v in (getattr(result.segment, 'timings', None) or {}).items()
-                                   if k != 'total_ms')
+                timings = getattr(result.segment, 'timings', None) or {}
+                stages = ', '.join(f'{k[:-3]} {v:.0f}' for k, v in timings.items() if k != 'total_ms')
                 out_at = getattr(self, '_early_anchors_at', None)
                 anchors_out = f'anchors out {1000 * (out_at - arrived):.0f} ms, ' if out_at and out_at > arrived else ''
                 self.get_logger().info(

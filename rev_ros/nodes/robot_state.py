@@ -57,7 +57,8 @@ def link_transforms(kin: PiperKinematics, q, base_frame: str, stamp) -> list:
         if frame.type != pin.FrameType.BODY or frame.name == base_frame:
             continue
         oMf = kin.data.oMf[fid]
-        out.append(make_transform(base_frame, frame.name, oMf.translation, pin.Quaternion(oMf.rotation).coeffs(), stamp))
+        quat = pin.Quaternion(oMf.rotation).coeffs()
+        out.append(make_transform(base_frame, frame.name, oMf.translation, quat, stamp))
     return out
 
 
