@@ -87,7 +87,7 @@ class FakeRobot:
         """The status message or its `warnings` value (every warning of the last 5 s) said
         `needle` after t0: the message shows only the newest warning, and the status topic keeps
         one sample, so a warning followed within milliseconds by another may never be the
-        message a subscriber takes (test_10 of test_policy_node_referring.py failed so)."""
+        message a subscriber takes (the killed-planner test of test_policy_node_recovery.py failed so)."""
         return any(t >= t0 and (needle in message or needle in str(v.get('warnings', '')))
                    for t, message, v in self.statuses)
 

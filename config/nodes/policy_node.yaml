@@ -62,8 +62,7 @@ policy_node:
     # joint states older than this hold the arm, s (0.01 to 60).
     joint_state_timeout_s: 0.5
     # a measured tcp jump larger than this (a reset, a restart) restarts the episode from the
-    # measured pose and streams once ik_node has ramped its command there; a smaller teleport
-    # restarts it with no hold, m (0.001 to 10).
+    # measured pose, m (0.001 to 10).
     arm_jump_m: 0.05
     # accept only images this wide, px (0 to 100000); 0 = any size, each frame centre-cropped and
     # resized to the model input (rev_core.frame_fit).

@@ -42,14 +42,13 @@ class DemoScene:
 
 def _policy_controller(checkpoint):
     """The PolicyController of policy_node with its default parameters (PolicyNodeConfig())."""
-    from rev_ros.nodes.policy_config import PolicyNodeConfig, gripper_guard_of
-    from rev_ros.nodes.policy_node import PolicyNode
+    from rev_ros.nodes.policy_config import PolicyNodeConfig, controller_config, gripper_guard_of
     from rev_ros.rollout.policy_loading import PolicySpec, build_controller
     cfg = PolicyNodeConfig()
     spec = PolicySpec(str(checkpoint), method=cfg.method, device=cfg.device, ddim_steps=cfg.ddim_steps or None,
                       tpp_every=cfg.tpp_every or None, interpolator=cfg.interpolator,
                       gripper_guard=gripper_guard_of(cfg), retarget_m=cfg.retarget_m,
-                      controller=PolicyNode._controller_config(cfg))
+                      controller=controller_config(cfg))
     return build_controller(spec)[0]
 
 

@@ -198,6 +198,27 @@ def gripper_guard_of(cfg: 'PolicyNodeConfig'):
     return guard if any(guard) else None
 
 
+def controller_config(cfg: 'PolicyNodeConfig'):
+    """The PolicyController settings (rev_ros.rollout.policy_controller.ControllerConfig) of the parameters."""
+    from rev_ros.rollout.policy_controller import ControllerConfig
+    from rev_ros.rollout.reach_hold import ReachHold
+    return ControllerConfig(control_dt=1.0 / cfg.control_rate_hz, time_scale_referring=cfg.time_scale_referring,
+                            referring_max_speed_mps=cfg.referring_max_speed_mps, referring_dwell=cfg.referring_dwell,
+                            referring_max_stretch=cfg.referring_max_stretch, lead_moving_points=cfg.lead_moving_points,
+                            point_lead_s=cfg.point_lead_s, follow_moving_points=cfg.follow_moving_points,
+                            follow_max_offset_m=cfg.follow_max_offset_m,
+                            reach=ReachHold(cfg.reach_tolerance_m, cfg.reach_max_hold_s))
+
+
+def policy_spec(cfg: 'PolicyNodeConfig'):
+    """How the planner builds the policy (rev_ros.rollout.policy_loading.PolicySpec) from the parameters."""
+    from rev_ros.rollout.policy_loading import PolicySpec
+    return PolicySpec(cfg.checkpoint or default_checkpoint(), method=cfg.method, device=cfg.device,
+                      ddim_steps=cfg.ddim_steps or None, tpp_every=cfg.tpp_every or None, interpolator=cfg.interpolator,
+                      gripper_guard=gripper_guard_of(cfg), retarget_m=cfg.retarget_m, controller=controller_config(cfg),
+                      priority=cfg.planner_priority, priority_scope=cfg.planner_priority_scope, nice=cfg.planner_nice)
+
+
 def read_only_names(cfg: 'PolicyNodeConfig') -> tuple:
     """Names of the parameters that need a restart to change."""
     return tuple(f for f in vars(cfg) if f not in LIVE)
