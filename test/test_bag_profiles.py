@@ -5,6 +5,7 @@ import pytest
 import yaml
 from helpers.foreign_bags import to_realsense, write_bag
 from helpers.synthetic_episode import synthetic_log
+from helpers.tiny_policy import TINY_TRAIN_YAML
 
 from rev_ros.bags import MissingTopicError, WrongRobotError, load_episodes, read_episode
 from rev_ros.bags.demonstrations import demonstrations_from_bags
@@ -194,7 +195,7 @@ def test_teleop_recording_trains_with_no_flag(tmp_path, kin):
     logs = [read_episode(b) for b in sorted((tmp_path / 'tele').glob('lift_seed*'))]
     write_bag(tmp_path / 'foreign' / 'vendor0', logs[:1], 'vendor', 'jpeg', size=(640, 480))
     write_bag(tmp_path / 'foreign' / 'live1', logs[1:], 'live')
-    (tmp_path / 'tiny.yaml').write_text(TINY)
+    (tmp_path / 'tiny.yaml').write_text(TINY_TRAIN_YAML)
     rc, out = _rev('bags', 'inspect', str(tmp_path / 'foreign'))
     assert rc == 0 and 'piper_ros_realsense' in out and '640x480 px' in out and '2 trainable episode(s)' in out, out
     rc, out = _rev('train', '--task', 'lift', '--bags', str(tmp_path / 'foreign'), '--out', str(tmp_path / 'ckpt'),
@@ -213,11 +214,3 @@ def _first_names(reader):
     for c, _t, raw in reader.messages(connections=conn):
         yield list(ts.deserialize_cdr(raw, c.msgtype).name)
 
-
-TINY = """
-encoder: {image_size: 32, channels: [8, 8], proprio_hidden: 16, feature_dim: 32}
-global_head: {width: 32, layers: 1, heads: 2}
-local_head: {width: 32, layers: 1, heads: 2}
-slot_transformer: {width: 32, layers: 1, heads: 2}
-train: {batch_size: 4, warmup_steps: 1, log_every: 1, checkpoint_every: 1000}
-"""

@@ -5,17 +5,10 @@ import sys
 
 import numpy as np
 import pytest
+from helpers.tiny_policy import TINY_TRAIN_YAML as TINY
 
 from rev_ros.bags import load_episodes
 from rev_ros.cli.main import main
-
-TINY = """
-encoder: {image_size: 32, channels: [8, 8], proprio_hidden: 16, feature_dim: 32}
-global_head: {width: 32, layers: 1, heads: 2}
-local_head: {width: 32, layers: 1, heads: 2}
-slot_transformer: {width: 32, layers: 1, heads: 2}
-train: {batch_size: 4, warmup_steps: 1, log_every: 1, checkpoint_every: 1000}
-"""
 
 
 def rev(*args, timeout=400):  # a guard against hangs on a loaded machine, not a speed check

@@ -29,3 +29,13 @@ def observation(pol, demo):
     """The observation at the policy's last history anchor (the demo's first image)."""
     h = pol.history[-1]
     return Observation(demo.images[0], h[:7], h[7])
+
+
+# A model YAML small enough that `rev train` runs a few steps in seconds (CLI tests).
+TINY_TRAIN_YAML = """
+encoder: {image_size: 32, channels: [8, 8], proprio_hidden: 16, feature_dim: 32}
+global_head: {width: 32, layers: 1, heads: 2}
+local_head: {width: 32, layers: 1, heads: 2}
+slot_transformer: {width: 32, layers: 1, heads: 2}
+train: {batch_size: 4, warmup_steps: 1, log_every: 1, checkpoint_every: 1000}
+"""
