@@ -45,7 +45,7 @@ def training_override(name: str) -> str:
 def test_bundled_checkpoint_matches_the_override_it_was_trained_with(name):
     saved = json.loads((checkpoint_path(name) / 'config.json').read_text())
     override_name = training_override(name)
-    task = name.removesuffix(DP_SUFFIX)
+    task = json.loads((checkpoint_path(name) / 'train_info.json').read_text())['runs'][-1]['task']
     assert override_name.startswith(task)  # a task's own override (push.yaml, push_commanded.yaml)
     override = yaml.safe_load(config_path('models', override_name).read_text())
     for section, values in override.items():

@@ -11,7 +11,8 @@ from rev_msgs_py.time import as_stamp, seconds_to_stamp, stamp_to_seconds
 
 
 def test_topic_names_are_unique_and_valid():
-    names = {k: v for k, v in vars(topics).items() if k.isupper() and not k.endswith('_FRAME')}
+    names = {k: v for k, v in vars(topics).items()
+             if k.isupper() and isinstance(v, str) and not k.endswith('_FRAME')}
     assert len(set(names.values())) == len(names)
     for value in names.values():
         assert value and ' ' not in value and not value.endswith('/')

@@ -118,7 +118,8 @@ def test_bundled_rgb_checkpoints_still_load_and_step():
     for ckpt in bundled:  # the ReV checkpoints and the <task>_dp_concat baselines
         pol = load_method(ckpt, checkpoint_method(ckpt))
         assert pol.cfg.encoder.type == 'rgb'
-        world = SimWorld(load_task(ckpt.name.removesuffix('_dp_concat')))
+        task = json.loads((ckpt / 'train_info.json').read_text())['runs'][-1]['task']  # pick_place_teleop too
+        world = SimWorld(load_task(task))
         try:
             world.reset(10000)
             rgb, _ = world.render()
