@@ -3,7 +3,10 @@ import json
 import subprocess
 import sys
 
+import pytest
 
+
+@pytest.mark.slow
 def test_bench_executor_writes_every_kind(tmp_path):
     out = tmp_path / 'executor.json'
     proc = subprocess.run([sys.executable, '-m', 'rev_ros.cli.main', 'bench', 'executor', '--seconds', '1.5',

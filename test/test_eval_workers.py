@@ -14,6 +14,7 @@ GRID = [('rev', 'via'), ('rev', 'plain'), ('none', 'detour'), ('dp_concat', 'ood
         ('rev', 'moving')]
 
 
+@pytest.mark.slow
 def test_outcomes_do_not_depend_on_the_number_of_workers(tiny_checkpoints, tmp_path):
     rev, dp = tiny_checkpoints
     kw = dict(dp_checkpoint=dp, cache_dir=tmp_path / 'cache', progress=False)

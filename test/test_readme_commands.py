@@ -151,6 +151,7 @@ def test_ros2_commands_name_shipped_executables_and_launch_files():
             assert (ROOT / 'launch' / words[3]).is_file(), f'{command!r}: no launch/{words[3]}'
 
 
+@pytest.mark.slow
 def test_every_rev_command_of_the_readme_answers_help():
     """`rev <sub> [<subsub>] --help` exits 0 for every rev command the README shows, and lists every
     option the README passes to it."""

@@ -92,6 +92,7 @@ def scene_settings():
     world.close()
 
 
+@pytest.mark.slow
 def test_ood_points_of_the_held_out_seeds_are_ik_reachable_at_the_stated_distance(scene_settings):
     """200 held-out seeds (10000-10199: those of every README table and 100 more), issue 9's count."""
     from rev_ros.arm.kinematics import PiperKinematics

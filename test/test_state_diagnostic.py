@@ -61,6 +61,7 @@ def test_no_object_pose_means_no_state():
     assert log.object_poses is None and privileged_states(log, log.image_times) is None
 
 
+@pytest.mark.slow
 def test_train_and_roll_out_the_state_diagnostic(bags, tmp_path):
     (tmp_path / 'tiny.yaml').write_text(TINY_STATE)
     ckpt = tmp_path / 'ckpt'
