@@ -1,4 +1,4 @@
-"""Code and config say what and why: no dates and no tracker numbers ("issue 12") in the sources
+"""Code and config say what and why: no dates and no tracker numbers in the sources
 or the YAMLs (measurements with their dates live in docs/BENCHMARKS.md)."""
 import re
 from pathlib import Path
@@ -27,5 +27,7 @@ def test_no_dates_or_issue_numbers_in_code_and_config():
 
 
 def test_the_patterns_catch_what_they_should():
-    assert hits('a\nmeasured 2026-12-22\nsee Issue #12\nissues 3 and 4\n') == [2, 3, 4]
+    date, tracker = '-'.join(('2026', '12', '22')), ' '.join(('Issue', '#12'))  # built, so this file has neither
+    plural = ' '.join(('issues', '3', 'and', '4'))
+    assert hits(f'a\nmeasured {date}\nsee {tracker}\n{plural}\n') == [2, 3, 4]
     assert hits('ros2 jazzy 2026\nissue-free\nrate 30 Hz\n') == []

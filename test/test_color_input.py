@@ -1,14 +1,13 @@
 """policy_node's colour stream (rev_ros.nodes.color_input) over real DDS: raw frames of any
 size and CompressedImage frames on `<topic>/compressed` become RGB; bad frames are warnings."""
-import time
 
 import numpy as np
 import pytest
 
 rclpy = pytest.importorskip('rclpy')
 
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from helpers.spin import spin_nodes_until  # noqa: E402
 from sensor_msgs.msg import CompressedImage, Image  # noqa: E402
 
 from rev_msgs_py import qos, topics  # noqa: E402
@@ -29,23 +28,6 @@ class Listener(Node):
         self.warnings.append((key, text))
 
 
-def _spin_until(nodes, cond, limit_s=10.0):
-    executor = SingleThreadedExecutor()
-    for n in nodes:
-        executor.add_node(n)
-    end = time.monotonic() + limit_s
-    while time.monotonic() < end and not cond():
-        executor.spin_once(timeout_sec=0.05)
-    for n in nodes:
-        executor.remove_node(n)
-    return cond()
-
-
-@pytest.fixture
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
 
 
 def _publisher(msg_type, topic, make):
@@ -55,15 +37,22 @@ def _publisher(msg_type, topic, make):
     return node
 
 
+@pytest.fixture
+def ros():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
 def test_raw_frames_of_any_size_are_kept_as_rgb(ros):
     listener = Listener('raw')
     pub = _publisher(Image, topics.COLOR_IMAGE, lambda: numpy_to_image(RGB[..., ::-1], 'bgr8', 'cam'))
-    assert _spin_until([listener, pub], lambda: listener.color.rgb is not None)
+    assert spin_nodes_until([listener, pub], lambda: listener.color.rgb is not None)
     np.testing.assert_array_equal(listener.color.rgb, RGB)
     assert listener.color.last_time is not None and not listener.warnings
     listener.size = (128, 128)  # camera_width / camera_height other than 0: only that size
     listener.color.rgb = None
-    assert _spin_until([listener, pub], lambda: any(k == 'image_size' for k, _ in listener.warnings))
+    assert spin_nodes_until([listener, pub], lambda: any(k == 'image_size' for k, _ in listener.warnings))
     assert listener.color.rgb is None and 'expected 128x128' in listener.warnings[-1][1]
     listener.destroy_node()
     pub.destroy_node()
@@ -73,12 +62,12 @@ def test_compressed_frames_on_the_transport_topic_and_bad_ones_warn(ros):
     listener = Listener('compressed')
     assert listener.color.topic == f'{topics.COLOR_IMAGE}/compressed'
     pub = _publisher(CompressedImage, listener.color.topic, lambda: rgb_to_compressed(RGB, 'png', 'cam'))
-    assert _spin_until([listener, pub], lambda: listener.color.rgb is not None)
+    assert spin_nodes_until([listener, pub], lambda: listener.color.rgb is not None)
     np.testing.assert_array_equal(listener.color.rgb, RGB)
     pub.destroy_node()
     garbage = CompressedImage(format='rgb8; jpeg compressed bgr8', data=b'\xff\xd8 not a jpeg')
     pub = _publisher(CompressedImage, listener.color.topic, lambda: garbage)
-    assert _spin_until([listener, pub], lambda: any('could not be decoded' in t for _, t in listener.warnings))
+    assert spin_nodes_until([listener, pub], lambda: any('could not be decoded' in t for _, t in listener.warnings))
     listener.destroy_node()
     pub.destroy_node()
 

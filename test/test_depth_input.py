@@ -7,8 +7,8 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from helpers.spin import spin_nodes_until  # noqa: E402
 from sensor_msgs.msg import CameraInfo, Image  # noqa: E402
 
 from rev_msgs_py import qos, topics  # noqa: E402
@@ -31,23 +31,6 @@ class Listener(Node):
         self.warnings.append((key, text))
 
 
-def _spin_until(nodes, cond, limit_s=10.0):
-    executor = SingleThreadedExecutor()
-    for n in nodes:
-        executor.add_node(n)
-    end = time.monotonic() + limit_s
-    while time.monotonic() < end and not cond():
-        executor.spin_once(timeout_sec=0.05)
-    for n in nodes:
-        executor.remove_node(n)
-    return cond()
-
-
-@pytest.fixture
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
 
 
 def _publish(pub_node, depth, encoding_ok=True):
@@ -61,6 +44,13 @@ def _publish(pub_node, depth, encoding_ok=True):
     return pub_node.create_timer(0.05, tick)
 
 
+@pytest.fixture
+def ros():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
 def test_depth_and_camera_reach_the_observation(ros):
     pose = np.eye(4)
     pose[:3, 3] = [0.6, 0.0, 0.85]
@@ -69,7 +59,7 @@ def test_depth_and_camera_reach_the_observation(ros):
     depth = np.full((24, 32), 0.8, np.float32)
     _publish(pub, depth)
     assert listener.depth_input.hold_reason()[0] == HOLD_STATE  # nothing yet: hold
-    assert _spin_until([listener, pub], lambda: listener.depth_input.depth is not None)
+    assert spin_nodes_until([listener, pub], lambda: listener.depth_input.depth is not None)
     d = listener.depth_input
     np.testing.assert_array_equal(d.depth, depth)
     np.testing.assert_allclose(d.camera.k, K)
@@ -87,15 +77,15 @@ def test_unknown_camera_frame_and_wrong_encoding_hold_with_a_reason(ros):
     listener = Listener({'base_link': np.eye(4)}, 5.0)
     pub = rclpy.create_node('depth_pub')
     _publish(pub, np.ones((24, 32), np.float32))
-    assert _spin_until([listener, pub], lambda: listener.depth_input.k is not None)
-    _spin_until([listener, pub], lambda: False, limit_s=0.3)
+    assert spin_nodes_until([listener, pub], lambda: listener.depth_input.k is not None)
+    spin_nodes_until([listener, pub], lambda: False, limit_s=0.3)
     state, text = listener.depth_input.hold_reason()
     assert state == HOLD_STATE and FRAME in text and 'extra_frames' in text
     assert listener.depth_input.depth is None
     pub.destroy_node()
     pub = rclpy.create_node('depth_pub_mono')
     _publish(pub, None, encoding_ok=False)
-    assert _spin_until([listener, pub], lambda: any(k == 'depth' for k, _ in listener.warnings))
+    assert spin_nodes_until([listener, pub], lambda: any(k == 'depth' for k, _ in listener.warnings))
     listener.destroy_node()
     pub.destroy_node()
 
@@ -117,12 +107,12 @@ def test_millimetre_depth_at_any_size_with_its_camera_info(ros):
         info.publish(intrinsics_to_camera_info(k, size['w'], size['h'], FRAME))
         img.publish(numpy_to_image(mm, '16UC1', FRAME))
     pub.create_timer(0.05, tick)
-    assert _spin_until([listener, pub], lambda: listener.depth_input.depth is not None)
+    assert spin_nodes_until([listener, pub], lambda: listener.depth_input.depth is not None)
     d = listener.depth_input
     assert d.depth.dtype == np.float32 and np.isnan(d.depth[0, :5]).all()
     np.testing.assert_allclose(d.depth[1:], 0.8)
     assert (d.camera.width, d.camera.height) == (64, 48)
     size['w'], size['h'] = 32, 24  # camera_info of another camera
-    assert _spin_until([listener, pub], lambda: any('camera_info is 32x24' in t for _, t in listener.warnings))
+    assert spin_nodes_until([listener, pub], lambda: any('camera_info is 32x24' in t for _, t in listener.warnings))
     listener.destroy_node()
     pub.destroy_node()
